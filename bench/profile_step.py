@@ -59,7 +59,7 @@ from tombo import wings
 from tombo.model import WINGS, build_spec
 
 VARIANTS = ("full", "noair", "nowings", "noair_nowings", "full_nocontact",
-            "noair_nowings_nocontact")
+            "noair_nowings_nocontact", "full_noactuation", "full_nocontact_noactuation")
 DEFAULT_VARIANTS = ("full", "noair", "noair_nowings", "full_nocontact", "noair_nowings_nocontact")
 COMMANDS = (35.0, 1.0, 1.2)  # frequency [Hz], amplitude [rad], twist [rad], every wing
 
@@ -115,6 +115,8 @@ def model_variant(name: str) -> mujoco.MjModel:
     model = spec.compile()
     if "nocontact" in name:
         model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    if "noactuation" in name:
+        model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
     return model
 
 

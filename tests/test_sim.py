@@ -120,13 +120,13 @@ def test_a_failing_individual_is_named_and_the_others_go_on(model):
             commands[2] = np.nan
         return commands
 
-    # NaN commands are refused by the clip (NaN stays NaN) and MuJoCo warns BADCTRL
+    # NaN commands stay NaN through the clip; the evaluator refuses them
     r = sim.evaluate(poisoned, 1.0, model=model, population=4)
     clean = sim.evaluate(net, 1.0, model=model, population=4)
     assert r.failed.tolist() == [False, False, True, False]
     (failure,) = r.failures
     assert failure.index == 2 and failure.time == pytest.approx(0.31)
-    assert "BADCTRL" in failure.message and "individual 2" in str(failure)
+    assert "non-finite wing command" in failure.message and "individual 2" in str(failure)
     assert np.isnan(r.altitude[2, 31:]).all()
     keep = [0, 1, 3]
     np.testing.assert_array_equal(r.altitude[keep], clean.altitude[keep])
@@ -187,3 +187,63 @@ def test_bad_arguments(model):
     ev = sim.Evaluator(model, 2)
     with pytest.raises(ValueError, match="controller returned"):
         ev.run(lambda obs: np.zeros((2, 12)), 0.1)
+
+
+def test_contact_gate_leaves_landings_bit_identical(random_model):
+    # random networks from 2 m in turbulence: they fall, land, bounce and lie flapping on the
+    # ground (not stopped at the touch); with contacts gated or always on, the same to the bit
+    wind = WindConfig(steady=(1.0, 0.5, 0.0), turbulence="moderate")
+    model = build_model(air=AirConfig(mode="random"), start_altitude=2.0)
+    net = MLP.random(6, np.random.default_rng(5), wings.command_ranges(model))
+    runs = []
+    for gated in (True, False):
+        ev = sim.Evaluator(model, 6, threads=2)
+        assert ev.gate.enabled
+        ev.gate.enabled = gated
+        flags = []
+        original = ev._step
+
+        def step(*args, ev=ev, flags=flags, original=original):
+            flags.append(ev._flags.copy())
+            original(*args)
+
+        ev._step = step
+        runs.append((ev.run(net, 2.0, seed=4, wind=wind, record=range(6), frame_dt=0.0005),
+                     np.array(flags)))
+    (gated, flags), (always, flags_on) = runs
+    contact_off = (flags & mujoco.mjtDisableBit.mjDSBL_CONTACT) != 0
+    assert contact_off[:20].all() and not (flags_on & mujoco.mjtDisableBit.mjDSBL_CONTACT).any()  # off at 2 m, on near the ground
+    assert gated.touched.sum() >= 3 and not contact_off[-20:, gated.touched].any()
+    for i in range(6):
+        np.testing.assert_array_equal(gated.trajectories[i].qpos, always.trajectories[i].qpos)
+    np.testing.assert_array_equal(gated.airtime, always.airtime)
+
+
+def test_contact_gate_bounds_the_dragonfly_and_stays_off_elsewhere(model):
+    gate = sim.ContactGate(model, 0.01)
+    assert gate.enabled and gate.floor == 0.0
+    qpos = np.zeros((200, model.nq))
+    rng = np.random.default_rng(0)
+    qpos[:, 2] = 5.0
+    qpos[:, 3:7] = rng.normal(size=(200, 4))
+    qpos[:, 3:7] /= np.linalg.norm(qpos[:, 3:7], axis=1, keepdims=True)
+    qpos[:, 7:] = rng.uniform(-np.pi, np.pi, size=(200, model.nq - 7))
+    for q in qpos:  # every geom within the radius, at any attitude and wing angle
+        assert 5.0 - _lowest_point(model, q) <= gate.radius
+    # at 3 m (2.86 m clear): still; falling at 60 m/s (2 x 0.6 m + 1 m of slack < 2.86 m) and
+    # at 100 m/s (3 m); spinning at 1000 rad/s (2 x 2.74 m + 1 m); a NaN velocity
+    qvel = np.zeros((5, model.nv))
+    qvel[1, 2], qvel[2, 2], qvel[3, 4], qvel[4, 3] = -60.0, -100.0, 1000.0, np.nan
+    high = np.array([[0, 0, 3.0, 1, 0, 0, 0] + [0] * 8] * 5, float)
+    assert gate.may_touch(high, qvel).tolist() == [False, False, True, True, True]
+    spec = mujoco.MjSpec.from_string(model_xml := sim_scene_with_a_rock())
+    assert not sim.ContactGate(spec.compile(), 0.01).enabled, model_xml
+
+
+def sim_scene_with_a_rock() -> str:
+    """The dragonfly scene with a box on the floor: the gate cannot bound that."""
+    from tombo.model import build_spec
+
+    spec = build_spec()
+    spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[1, 1, 1], pos=[0, 0, 1])
+    return spec.to_xml()

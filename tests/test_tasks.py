@@ -7,15 +7,17 @@ from tombo import tasks
 from tombo.sim import Result
 
 
-def _result(altitude, up_dot, failed=None, airtime=None):
+def _result(altitude, up_dot, failed=None, airtime=None, horizontal=None):
     altitude = np.asarray(altitude, float)
     p, t = altitude.shape
+    horizontal = np.zeros((p, t, 2)) if horizontal is None else np.asarray(horizontal, float)
     return Result(time=np.arange(1, t + 1) * 0.01, altitude=altitude,
                   up_dot=np.asarray(up_dot, float),
                   airtime=np.full(p, t * 0.01) if airtime is None else np.asarray(airtime),
                   touched=np.zeros(p, bool),
                   failed=np.zeros(p, bool) if failed is None else np.asarray(failed),
-                  failures=[], trajectories={}, seeds=np.zeros(p, np.uint64))
+                  failures=[], trajectories={}, seeds=np.zeros(p, np.uint64),
+                  horizontal=horizontal)
 
 
 def test_hover_is_the_seeds_equation_2():
@@ -28,6 +30,20 @@ def test_hover_is_the_seeds_equation_2():
     np.testing.assert_allclose(f, [expected0, 3 * 227.0])
     terms = task.terms(_result(altitude, up))
     np.testing.assert_allclose(terms["altitude"] + terms["upright"], f)
+
+
+def test_station_adds_the_horizontal_distance_in_the_same_shape():
+    altitude = [[10.0, 11.0, 10.0]]
+    up = [[1.0, 1.0, 0.0]]
+    horizontal = [[[1.0, 2.0], [1.0, 1.0], [4.0, 6.0]]]  # target (1, 2): 0, 1 and 5 m away
+    task = tasks.make("station", target_x=1.0, target_y=2.0)
+    f = task.fitness(_result(altitude, up, horizontal=horizontal))
+    expected = 225 * (1 + 1 / 2 + 1) + 225 * (1 + 1 / 2 + 1 / 26) + 2 * (1 + 1 + 0)
+    np.testing.assert_allclose(f, [expected])
+    m = task.metrics(_result(altitude, up, horizontal=horizontal))
+    np.testing.assert_allclose(m["drift_rms_m"], [np.sqrt((0 + 1 + 25) / 3)])
+    np.testing.assert_allclose(m["drift_max_m"], [5.0])
+    assert task.target == (1.0, 2.0, 10.0)
 
 
 def test_failed_individuals_score_the_worst():
@@ -55,5 +71,5 @@ def test_task_contract(name):
 
 
 def test_unknown_task():
-    with pytest.raises(ValueError, match="allowed: hover"):
+    with pytest.raises(ValueError, match="allowed: hover, station"):
         tasks.make("loop")

@@ -12,11 +12,12 @@ population of P dragonflies in one batch:
 (a) and (c) replay, substep by substep (``Batch.rollout``), the very commands the network sent
 in (b), so that the three runs flap alike and (b)/(a) is the closed loop's own overhead. The
 dragonflies start high enough (``START_ALTITUDE``) that none reaches the ground in any of the
-three, whose costs would then differ by the contacts. Runs are interleaved (a, b, c, a, b, c,
-...) and the medians reported, so that a noisy machine slows all three alike. Figures are
-simulation-steps per second (one dragonfly advanced one physics step); ``ratio`` = (b)/(a)
-and ``air_cost_ratio`` = (time(a) - time(c)) / time(c), the air model's cost relative to
-MuJoCo's own step.
+three, whose costs would then differ by the contacts: up there the closed loop's contact gate
+(``sim.ContactGate``) keeps MuJoCo's contact stage off, and (a) and (c) switch it off too.
+Runs are interleaved (a, b, c, a, b, c, ...) and the medians reported, so that a noisy
+machine slows all three alike. Figures are simulation-steps per second (one dragonfly advanced
+one physics step); ``ratio`` = (b)/(a) and ``air_cost_ratio`` = (time(a) - time(c)) / time(c),
+the air model's cost relative to MuJoCo's own step.
 """
 
 from __future__ import annotations
@@ -71,6 +72,7 @@ def run(population: int = 50, seconds: float = 2.0, repeats: int = 5,
 
     def open_loop(batch: mjbatch.Batch) -> float:
         batch.reset(keyframe=key)
+        batch.expand("opt.disableflags")[:] |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
         start = time.perf_counter()
         batch.rollout(nstep, control=control, record=())
         return time.perf_counter() - start

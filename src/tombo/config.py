@@ -32,16 +32,31 @@ DEFAULTS: dict[str, Any] = {
         "seconds": 5.0,  # seed §5: 5 s of simulated flight per evaluation
         "control_dt": 0.01,  # 100 Hz control, from the convergence study
         "after_touch": "hold",  # hold: a landed dragonfly keeps its landing state; simulate
+        # beyond the seed (training under variation, README "Beyond the paper"):
+        "evaluations": 1,  # flights per individual and generation (seed: 1)
+        "aggregate": "mean",  # mean | quantile: how an individual's flights make one fitness
+        "quantile": 0.25,  # the quantile of aggregate = "quantile" (a low one: robust)
+    },
+    "start": {  # each flight's start, drawn per generation (seed: the same start every time)
+        "altitude_jitter": 0.0,  # [m] altitude uniform in start_altitude +- this
+        "tilt": 0.0,  # [rad] roll and pitch each uniform in +- this
+        "yaw": 0.0,  # [rad] heading uniform in +- this (3.14159: any heading)
+        "speed": 0.0,  # [m/s] initial velocity, uniform in a ball of this radius
+        "rate": 0.0,  # [rad/s] initial body rates, each uniform in +- this
     },
     "task": {
         "name": "hover",
         "target_altitude": 10.0,  # seed §4.1: target altitude 10 m
         "w1": 225.0,  # seed §4.2
         "w2": 2.0,  # seed §4.2
+        "w3": 225.0,  # station: the horizontal term's weight (as w1)
+        "target_x": 0.0,  # station: the point to hold [m] (the start is above the origin)
+        "target_y": 0.0,
     },
     "network": {
         "outputs": 12,  # seed §3.2: 12 (per wing) or 6 (per pair)
         "hidden": 24,  # seed §3.2
+        "observations": "seed",  # seed §3.2: the nine inputs; velocity | station: beyond it
     },
     "model": {
         "scale": 1.0,  # seed §3.1: the 10x dragonfly
@@ -62,6 +77,13 @@ DEFAULTS: dict[str, Any] = {
         "gust": [0.0, 0.0, 0.0],  # peak of one 1 - cosine gust; zero: none
         "gust_at": 1.0,
         "gust_seconds": 1.0,
+        # per flight, drawn per generation (training under variation): a horizontal steady wind
+        # of speed uniform in random_speed towards an angle uniform in random_directions
+        # [degrees from x towards y], and one gust of peak uniform in [0, random_gust] m/s in a
+        # random 3D direction, at a random time of the episode, 0.5-2 s long
+        "random_speed": [0.0, 0.0],
+        "random_directions": [0.0, 360.0],
+        "random_gust": 0.0,
     },
     "ga": {},  # filled from the optimizers' parameters below
     "cmaes": {},
@@ -76,11 +98,13 @@ CHOICES = {
     "optimizer": ("ga", "cmaes"),
     "backend": ("local", "ray"),
     "episode.after_touch": ("hold", "simulate"),
+    "episode.aggregate": ("mean", "quantile"),
+    "network.observations": ("seed", "velocity", "station"),
     "air.mode": ("uniform", "random"),
     "air.law": ("drag", "pressure"),
     "wind.turbulence": ("none", "light", "moderate", "severe"),
     "network.outputs": (12, 6),
-    "task.name": ("hover",),
+    "task.name": ("hover", "station"),
 }
 
 
@@ -208,6 +232,23 @@ def validate(config: dict[str, Any]) -> None:
             raise ConfigError(f"[{section}]: {e}") from None
     if config["episode"]["seconds"] <= 0:
         raise ConfigError("config key 'episode.seconds' must be > 0")
+    if config["episode"]["evaluations"] < 1:
+        raise ConfigError("config key 'episode.evaluations' must be >= 1")
+    if not 0.0 <= config["episode"]["quantile"] <= 1.0:
+        raise ConfigError("config key 'episode.quantile' must be in [0, 1]")
+    for key, value in config["start"].items():
+        if value < 0:
+            raise ConfigError(f"config key 'start.{key}' must be >= 0, got {value}")
+    lo, hi = config["wind"]["random_speed"]
+    if not 0.0 <= lo <= hi:
+        raise ConfigError("config key 'wind.random_speed' must be [low, high] with "
+                          f"0 <= low <= high, got {[lo, hi]}")
+    a, b = config["wind"]["random_directions"]
+    if not a <= b:
+        raise ConfigError(f"config key 'wind.random_directions' must be [from, to] degrees with "
+                          f"from <= to, got {[a, b]}")
+    if config["wind"]["random_gust"] < 0:
+        raise ConfigError("config key 'wind.random_gust' must be >= 0")
 
 
 def model_config(config: dict[str, Any]):
@@ -228,8 +269,12 @@ def wind_config(config: dict[str, Any]):
 def task(config: dict[str, Any]):
     from tombo import tasks
 
-    params = {k: v for k, v in config["task"].items() if k != "name"}
-    return tasks.make(config["task"]["name"], **params)
+    import dataclasses
+
+    name = config["task"]["name"]
+    fields = {f.name for f in dataclasses.fields(tasks.TASKS[name])}  # (station's keys: w3, ...)
+    params = {k: v for k, v in config["task"].items() if k in fields}
+    return tasks.make(name, **params)
 
 
 def network_spec(config: dict[str, Any]):

@@ -110,12 +110,23 @@ def build_spec(config: ModelConfig | None = None, **overrides) -> mujoco.MjSpec:
             joint = model.joint(f"{wing}_{hinge}")
             inertia = 1.0 / model.dof_invweight0[joint.dofadr[0]]
             spec.joint(f"{wing}_{hinge}").damping = [2.0 * zeta * omega * inertia, 0.0, 0.0]
+    # every actuator a zero-gain command input of tombo.wings (as in dragonfly.xml): MuJoCo's
+    # actuation stage is switched off, as they exert no force anyway and tombo.wings reads ctrl
+    # itself (the stage costs ~4 % of a step); a force-producing actuator keeps it on
+    if command_only(model):
+        spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
     return spec
 
 
 def build_model(config: ModelConfig | None = None, **overrides) -> mujoco.MjModel:
     """Compile the dragonfly scene; keyword overrides replace fields of ``config``."""
     return build_spec(config, **overrides).compile()
+
+
+def command_only(model: mujoco.MjModel) -> bool:
+    """Whether every actuator is a zero-gain, zero-bias command input without dynamics."""
+    return bool(model.nu) and not model.na and not model.actuator_plugin.max() >= 0 and \
+        not np.any(model.actuator_gainprm) and not np.any(model.actuator_biasprm)
 
 
 def build_model_and_xml(config: ModelConfig | None = None,

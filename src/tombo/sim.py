@@ -12,23 +12,19 @@ observations ``(P, 9)`` to wing commands ``(P, 4, 3)`` in one vectorised call; t
 runs ``control_dt / timestep`` steps with no Python in the loop: the air model and the wing
 oscillators are engine plugins inside MuJoCo's step.
 
-Observations (the seed's nine, §3.2), from the state after the previous control step:
+Observations: the seed's nine by default, or an extended set the controller asks for (its
+``observations`` attribute, ``tombo.observations``: velocities, body rates, the way to a target).
+Each simulation may start from its own state and meet its own wind (``start``, ``wind_draws``:
+training under variation).
 
-=====  =====================================================================================
-index  meaning
-=====  =====================================================================================
-0, 1   sin, cos of the roll tilt: the angle, in the body's lateral (y-z) plane, between the
-       body's up axis and world up projected onto that plane: atan2(g_y, g_z), where g is
-       world up in body coordinates
-2, 3   sin, cos of the pitch tilt: the same in the longitudinal (x-z) plane, atan2(g_x, g_z)
-4      altitude of the thorax [m]
-5-8    flap direction of each wing (fore_left, fore_right, hind_left, hind_right): +1 rising,
-       -1 falling (the sign of the flap hinge's velocity)
-=====  =====================================================================================
+Contacts are switched on for a simulation only while it could reach the floor within the next
+control step (``ContactGate``: all of the dragonfly lies within a radius of its root body, and
+the root moves at a bounded speed); up in the air collision detection finds nothing and costs
+~12 % of a step. The trajectories are bit-identical to those with contacts always on (tested).
 
-A simulation that goes non-finite, raises MuJoCo's error or any MuJoCo warning is marked
-failed with the time and the message, stops being stepped, and its records after that are NaN;
-the others go on. Same seed, same results, at any thread count.
+A simulation whose controller sends a non-finite command, or that goes non-finite, raises
+MuJoCo's error or any MuJoCo warning is marked failed with the time and the message, stops
+being stepped, and its records after that are NaN; the others go on. Same seed, same results, at any thread count.
 """
 
 from __future__ import annotations
@@ -41,12 +37,12 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
-from tombo import air, wings
+from tombo import air, observations, wings
+from tombo.observations import world_up_in_body
 from tombo.trajectory import Trajectory
-from tombo.wind import Wind, WindConfig
+from tombo.wind import Wind, WindConfig, WindDraws
 
-OBS_NAMES = ("sin_roll", "cos_roll", "sin_pitch", "cos_pitch", "altitude",
-             "flap_fore_left", "flap_fore_right", "flap_hind_left", "flap_hind_right")
+OBS_NAMES = observations.NAMES[:9]
 OBS_SIZE = len(OBS_NAMES)
 CONTROL_DT = 0.01  # [s] 100 Hz control, from the convergence study (README.md)
 LANDED_FRAMES_S = 1.0  # [s] of a landed (stopped) dragonfly kept at a trajectory's end
@@ -65,24 +61,9 @@ def individual_seeds(seed: int, n: int) -> np.ndarray:
     return words[0::2] | (words[1::2] << np.uint64(32))
 
 
-def world_up_in_body(qpos: np.ndarray) -> np.ndarray:
-    """World up (0, 0, 1) in the body frame of the free joint's quaternion, (P, 3)."""
-    w, x, y, z = qpos[:, 3], qpos[:, 4], qpos[:, 5], qpos[:, 6]  # unit (MuJoCo normalises)
-    return np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)
-
-
 def observe(qpos: np.ndarray, qvel: np.ndarray, flap_dofs: np.ndarray) -> np.ndarray:
     """The seed's nine observations (P, 9) from the batch's state."""
-    g = world_up_in_body(qpos)
-    obs = np.empty((qpos.shape[0], OBS_SIZE))
-    for col, (a, b) in ((0, (1, 2)), (2, (0, 2))):  # roll: (g_y, g_z); pitch: (g_x, g_z)
-        r = np.hypot(g[:, a], g[:, b])
-        safe = r > 1e-12
-        obs[:, col] = np.where(safe, g[:, a] / np.where(safe, r, 1.0), 0.0)
-        obs[:, col + 1] = np.where(safe, g[:, b] / np.where(safe, r, 1.0), 1.0)
-    obs[:, 4] = qpos[:, 2]
-    obs[:, 5:9] = wings.flap_direction(qvel, flap_dofs)
-    return obs
+    return observations.observe("seed", qpos, qvel, flap_dofs)
 
 
 @dataclasses.dataclass
@@ -108,10 +89,81 @@ class Result:
     failures: list[Failure]
     trajectories: dict[int, Trajectory]
     seeds: np.ndarray  # (P,) the individuals' 64-bit seeds
+    horizontal: np.ndarray | None = None  # (P, T, 2) thorax x, y after each control step [m]
 
     @property
     def population(self) -> int:
         return self.altitude.shape[0]
+
+
+class ContactGate:
+    """When a simulation may touch the floor within the next control step; contacts off otherwise.
+
+    Applies to scenes whose only collision geoms outside the flyer are horizontal planes (the
+    floor) and that have one free-floating body tree (the dragonfly); elsewhere it keeps contacts
+    on. The tree's geoms all lie within ``radius`` of its root body's origin (the sum along each
+    chain of body offsets, twice the joint anchors' offsets, the geom's offset and bounding
+    radius): at any joint angle, so the wings' own speed does not matter. Over the next control
+    interval T the root moves at most (|v| + |w| radius) T, doubled here, plus ``SLACK_M``: that
+    allows a change of speed within T of more than ``SLACK_M / T`` (100 m/s within 10 ms). With
+    no contact possible, the collision stage finds none, and the step is the same to the bit
+    without it (MuJoCo's contact stage is then skipped through ``opt.disableflags``, per
+    simulation).
+    """
+
+    SLACK_M = 1.0  # [m] beyond the speed bound
+
+    def __init__(self, model: mujoco.MjModel, interval: float):
+        self.interval = float(interval)
+        self.enabled = False
+        self.floor = -np.inf
+        self.radius = np.inf
+        if model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT or model.npair or \
+                model.nexclude or model.neq or model.nflex or model.nmocap:
+            return
+        roots = [b for b in range(1, model.nbody) if model.body_parentid[b] == 0]
+        if len(roots) != 1 or model.body_jntnum[roots[0]] != 1 or \
+                model.jnt_type[model.body_jntadr[roots[0]]] != mujoco.mjtJoint.mjJNT_FREE:
+            return
+        root, reach = roots[0], np.zeros(model.nbody)
+        for b in range(root + 1, model.nbody):  # parents come before their children
+            joints = range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b])
+            anchor = max((np.linalg.norm(model.jnt_pos[j]) for j in joints), default=0.0)
+            reach[b] = reach[model.body_parentid[b]] + np.linalg.norm(model.body_pos[b]) \
+                + 2 * anchor
+        colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+        floors = []
+        for g in np.flatnonzero(colliding):
+            b = model.geom_bodyid[g]
+            if b == 0:
+                if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_PLANE:
+                    return
+                floors.append(g)
+            elif model.body_rootid[b] != root:
+                return
+        if not floors:
+            return
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
+        for g in floors:
+            normal = data.geom_xmat[g].reshape(3, 3)[:, 2]
+            if not np.allclose(normal, (0.0, 0.0, 1.0), atol=1e-12):
+                return
+        self.floor = max(float(data.geom_xpos[g, 2]) for g in floors)
+        tree = np.flatnonzero(colliding & (model.geom_bodyid != 0))
+        self.radius = max(reach[model.geom_bodyid[g]] + np.linalg.norm(model.geom_pos[g])
+                          + model.geom_rbound[g] for g in tree) + float(model.geom_margin.max())
+        self.enabled = True
+
+    def may_touch(self, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+        """(P,) bool: the simulations that could touch the floor within the next interval."""
+        if not self.enabled:
+            return np.ones(len(qpos), dtype=bool)
+        with np.errstate(all="ignore"):  # a state blowing up: NaN or inf, contacts on
+            speed = np.linalg.norm(qvel[:, 0:3], axis=1) + \
+                np.linalg.norm(qvel[:, 3:6], axis=1) * self.radius
+            clearance = qpos[:, 2] - self.radius - self.floor
+            return ~(clearance > 2 * speed * self.interval + self.SLACK_M)
 
 
 class Evaluator:
@@ -135,6 +187,10 @@ class Evaluator:
         self.plugin_state = self.batch.bind("plugin_state")
         self.ncon = self.batch.bind("ncon")
         self.wind = self.batch.expand("opt.wind")
+        self.gate = ContactGate(model, self.control_dt)
+        if self.gate.enabled:
+            self._flags = self.batch.expand("opt.disableflags")
+            self._flags0 = int(model.opt.disableflags)
         self._seed_slots = air.seed_slots(model)
         self._flap_dofs = wings.flap_dofs(model)
         self._act_ids = wings.actuator_ids(model).ravel()
@@ -153,19 +209,26 @@ class Evaluator:
 
     def run(self, controller: Controller, seconds: float, *, seed: int = 0,
             seeds: np.ndarray | None = None, wind: WindConfig | None = None,
+            wind_draws: WindDraws | None = None,
+            start: tuple[np.ndarray, np.ndarray] | None = None, target=(0.0, 0.0, 10.0),
             record: Sequence[int] = (),
             frame_dt: float | None = None, stop_on_touch: bool = False,
             progress: Callable[[float], None] | None = None) -> Result:
         """Simulate every individual for ``seconds`` under ``controller``.
 
         Args:
-          controller: observations (P, 9) -> commands (P, 4, 3) (frequency Hz, amplitude rad,
-            twist rad per wing; clipped to the command ranges).
+          controller: observations (P, n) -> commands (P, 4, 3) (frequency Hz, amplitude rad,
+            twist rad per wing; clipped to the command ranges). Its ``observations`` attribute
+            names the set it reads (``tombo.observations``; default the seed's nine).
           seconds: simulated duration.
           seed: derives each individual's seed (random drag points, turbulence).
           seeds: the individuals' 64-bit seeds (P,) instead; a slice of a larger population's
             ``individual_seeds`` gives those individuals the results they get there.
           wind: steady wind, gusts, turbulence (default: still air).
+          wind_draws: each individual's own additional steady wind and gust.
+          start: each individual's start state (qpos (P, nq), qvel (P, nv)) instead of the
+            start keyframe's.
+          target: the point the ``station`` observations point to [m].
           record: individuals whose trajectory to record.
           frame_dt: trajectory frame interval [s] (a multiple of the timestep; default the
             control step).
@@ -182,8 +245,18 @@ class Evaluator:
         seeds = np.asarray(seeds, dtype=np.uint64)
         if seeds.shape != (P,):
             raise ValueError(f"seeds must be ({P},), got {seeds.shape}")
+        obs_set = getattr(controller, "observations", "seed")
+        observations.size(obs_set)
+        target = np.asarray(target, dtype=np.float64)
         self.reset(seeds)
-        field = Wind(wind or WindConfig(), seeds, self.control_dt)
+        if start is not None:
+            qpos0, qvel0 = (np.asarray(x, dtype=np.float64) for x in start)
+            if qpos0.shape != (P, m.nq) or qvel0.shape != (P, m.nv):
+                raise ValueError(f"start must be qpos ({P}, {m.nq}) and qvel ({P}, {m.nv}), got "
+                                 f"{qpos0.shape} and {qvel0.shape}")
+            self.qpos[:] = qpos0
+            self.qvel[:] = qvel0
+        field = Wind(wind or WindConfig(), seeds, self.control_dt, wind_draws)
         frame_steps = self.control_steps if frame_dt is None else _steps(
             frame_dt, m.opt.timestep, "frame_dt")
         record = [int(i) for i in record]
@@ -192,22 +265,31 @@ class Evaluator:
 
         altitude = np.full((P, ncontrol), np.nan)
         up_dot = np.full((P, ncontrol), np.nan)
+        horizontal = np.full((P, ncontrol, 2), np.nan)
         airtime = np.full(P, ncontrol * self.control_dt)
         touched = np.zeros(P, dtype=bool)
         failed = np.zeros(P, dtype=bool)
         failures: list[Failure] = []
         warnings0 = self.batch.warning[:, :, 1].copy()  # mjWarningStat: (lastinfo, number)
         active = np.ones(P, dtype=bool)
+        up = world_up_in_body(self.qpos)
 
         step = 0
         for k in range(ncontrol):
-            obs = observe(self.qpos, self.qvel, self._flap_dofs)
+            obs = observations.observe(obs_set, self.qpos, self.qvel, self._flap_dofs, target,
+                                       up=up)
             commands = np.asarray(controller(obs), dtype=np.float64)
             if commands.shape != (P, 4, 3):
                 raise ValueError(f"controller returned {commands.shape}, expected {(P, 4, 3)}")
+            if not np.isfinite(commands).all():
+                bad = active & ~np.isfinite(commands).all(axis=(1, 2))
+                for i in np.flatnonzero(bad):  # (tombo.wings would read them as 0)
+                    self._fail(int(i), (k + 1) * self.control_dt, "non-finite wing command "
+                               "from the controller", active, failed, failures)
             self.ctrl[:, self._act_ids] = np.clip(commands, self._lo, self._hi).reshape(P, -1)
             if not field.still:
                 self.wind[:] = field.next()
+            self._gate_contacts()
             end = step + self.control_steps
             while step < end:  # to the next control step or trajectory frame
                 nstep = min(end, (step // frame_steps + 1) * frame_steps) - step
@@ -219,15 +301,19 @@ class Evaluator:
                     for i in record:
                         frames[i].append(self.qpos[i].copy())
             t = step * m.opt.timestep
-            ok = ~failed
-            altitude[ok, k] = self.qpos[ok, 2]
-            up_dot[ok, k] = world_up_in_body(self.qpos[ok])[:, 2]
-            new_touch = ok & ~touched & (self.ncon > 0)
-            airtime[new_touch] = t
-            touched |= new_touch
-            if stop_on_touch:
-                active &= ~touched
-            active &= ~failed
+            up = world_up_in_body(self.qpos)
+            altitude[:, k] = self.qpos[:, 2]
+            up_dot[:, k] = up[:, 2]
+            horizontal[:, k] = self.qpos[:, 0:2]
+            if failed.any():
+                altitude[failed, k] = up_dot[failed, k] = np.nan
+                horizontal[failed, k] = np.nan
+            new_touch = ~failed & ~touched & (self.ncon > 0)
+            if new_touch.any():
+                airtime[new_touch] = t
+                touched |= new_touch
+                if stop_on_touch:
+                    active &= ~touched
             if progress is not None:
                 progress(t)
 
@@ -244,11 +330,18 @@ class Evaluator:
                 {"individual": i, "seed": int(seeds[i]), "airtime_s": float(airtime[i]),
                  "failed": bool(failed[i])})
         return Result(np.arange(1, ncontrol + 1) * self.control_dt, altitude, up_dot, airtime,
-                      touched, failed, failures, trajectories, seeds)
+                      touched, failed, failures, trajectories, seeds, horizontal)
+
+    def _gate_contacts(self) -> None:
+        if self.gate.enabled:
+            off = ~self.gate.may_touch(self.qpos, self.qvel)
+            self._flags[:] = np.where(off, self._flags0 | int(mujoco.mjtDisableBit.mjDSBL_CONTACT),
+                                      self._flags0)
 
     def _step(self, active: np.ndarray, nstep: int, t_end: float, failed: np.ndarray,
               failures: list[Failure], warnings0: np.ndarray) -> None:
-        ids = None if active.all() else np.flatnonzero(active)
+        everyone = active.all()
+        ids = None if everyone else np.flatnonzero(active)
         if ids is not None and len(ids) == 0:
             return
         try:
@@ -257,17 +350,17 @@ class Evaluator:
             for i in e.ids:
                 self._fail(int(i), t_end, self.batch.error(int(i)) or str(e), active, failed,
                            failures)
-        live = np.flatnonzero(active)
-        finite = np.isfinite(self.qpos[live]).all(axis=1) & np.isfinite(self.qvel[live]).all(axis=1)
-        bad = ~finite
-        for i in live[bad]:
+        finite = np.isfinite(self.qpos).all(axis=1) & np.isfinite(self.qvel).all(axis=1)
+        for i in np.flatnonzero(~finite & active):
             self._fail(int(i), t_end, "non-finite state", active, failed, failures)
-        warned = (self.batch.warning[:, :, 1] != warnings0).any(axis=1) & active
-        for i in np.flatnonzero(warned):
-            kinds = [mujoco.mjtWarning(w).name for w in
-                     np.flatnonzero(self.batch.warning[i, :, 1] != warnings0[i])]
-            self._fail(int(i), t_end, "MuJoCo warning " + ", ".join(kinds), active, failed,
-                       failures)
+        warnings = self.batch.warning[:, :, 1]
+        if not np.array_equal(warnings, warnings0):
+            warned = (warnings != warnings0).any(axis=1) & active
+            for i in np.flatnonzero(warned):
+                kinds = [mujoco.mjtWarning(w).name for w in
+                         np.flatnonzero(warnings[i] != warnings0[i])]
+                self._fail(int(i), t_end, "MuJoCo warning " + ", ".join(kinds), active, failed,
+                           failures)
 
     @staticmethod
     def _fail(i: int, t: float, message: str, active, failed, failures) -> None:

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from tombo import config as cfg
-from tombo import runs, sim, wings
+from tombo import runs, sim, variation, wings
 from tombo.controllers.ann import MLP
 from tombo.io import write_text
 from tombo.model import build_model
@@ -64,11 +64,21 @@ def make_evaluator(config: dict, model, population: int):
     return sim.Evaluator(model, population, threads=threads, control_dt=control_dt)
 
 
-def episode(evaluator, controller, config: dict, seed: int) -> sim.Result:
-    """One evaluation episode under the config's episode and wind settings."""
+def episode(evaluator, controller, config: dict, seed: int,
+            conditions: variation.Conditions | None = None) -> sim.Result:
+    """One evaluation episode under the config's episode and wind settings (and, when given,
+    each flight's own start and wind: ``tombo.variation``)."""
     ep = config["episode"]
-    return evaluator.run(controller, ep["seconds"], seed=seed, wind=cfg.wind_config(config),
-                         stop_on_touch=ep["after_touch"] == "hold")
+    options = {}
+    if conditions is not None:
+        options = {"seeds": conditions.seeds, "start": conditions.start,
+                   "wind_draws": conditions.wind_draws}
+        controller = conditions.controller(controller)
+    else:
+        options = {"seed": seed}
+    return evaluator.run(controller, ep["seconds"], wind=cfg.wind_config(config),
+                         target=cfg.task(config).target,
+                         stop_on_touch=ep["after_touch"] == "hold", **options)
 
 
 def train(config: dict, out: str | Path, *, resume: bool = False,
@@ -109,15 +119,19 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
 
     wall0 = time.perf_counter() - (rows[-1][-1] if rows else 0.0)
     best_genome, best_fitness = opt.best(state) if start else (None, -np.inf)
-    evaluator = make_evaluator(config, model, config["population"])
+    flights = config["population"] * config["episode"]["evaluations"]
+    evaluator = make_evaluator(config, model, flights)
     try:
         for g in range(start, config["generations"]):
             genomes, state = opt.ask(state)
             controller = MLP.from_genomes(genomes, spec, ranges)
-            result = episode(evaluator, controller, config, generation_seed(config["seed"], g))
-            fitness = task.fitness(result)
+            seed = generation_seed(config["seed"], g)
+            plan = variation.Conditions.draw(config, model, seed, config["population"])
+            result = episode(evaluator, controller, config, seed, plan)
+            fitness = variation.aggregate(task.fitness(result), plan, config)
             state = opt.tell(state, genomes, fitness)
-            rows.append(_metrics_row(g + 1, fitness, result, time.perf_counter() - wall0))
+            rows.append(_metrics_row(g + 1, fitness, result, plan,
+                                     time.perf_counter() - wall0))
             previous_best = best_fitness
             best_genome, best_fitness = opt.best(state)
             if best_fitness > previous_best:  # before the checkpoint: a resume rewrites it
@@ -142,17 +156,19 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
 
 
 def _metrics_row(generation: int, fitness: np.ndarray, result: sim.Result,
-                 wall: float) -> np.ndarray:
-    """One row of metrics.csv (runs.METRICS): the generation's best, mean, std, airtimes."""
+                 plan: variation.Conditions, wall: float) -> np.ndarray:
+    """One row of metrics.csv (runs.METRICS): the generation's best, mean, std, airtimes (an
+    individual's shortest of its flights), failed flights."""
     ok = np.isfinite(fitness)
     i = int(np.argmax(np.where(ok, fitness, -np.inf)))
+    airtime = variation.per_individual(result.airtime, plan)
     return np.array([
         generation,
         float(fitness[i]),
         float(fitness[ok].mean()) if ok.any() else -np.inf,
         float(fitness[ok].std()) if ok.any() else 0.0,
-        float(result.airtime[i]),
-        float(result.airtime.mean()),
+        float(airtime[i]),
+        float(airtime.mean()),
         int(result.failed.sum()),
         wall,
     ])

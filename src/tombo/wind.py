@@ -277,6 +277,61 @@ def dryden2_step(theta: float) -> tuple[np.ndarray, np.ndarray]:
     return phi, np.array([[q11, q12], [q12, q22]])
 
 
+@dataclasses.dataclass(frozen=True)
+class WindDraws:
+    """Per-simulation additions to a ``WindConfig``: each simulation's own steady wind and gust.
+
+    ``steady`` (P, 3) [m/s] is added to the config's steady wind; ``gust_peak`` (P, 3) [m/s],
+    ``gust_start`` (P,) [s] and ``gust_duration`` (P,) [s] give each simulation one more
+    1 - cosine gust (a zero peak: none). The turbulence axes and time constants follow each
+    simulation's own steady wind. ``draw_winds`` makes them at random (training under variation).
+    """
+
+    steady: np.ndarray
+    gust_peak: np.ndarray
+    gust_start: np.ndarray
+    gust_duration: np.ndarray
+
+    def __post_init__(self):
+        n = len(self.steady)
+        shapes = {"steady": (n, 3), "gust_peak": (n, 3), "gust_start": (n,),
+                  "gust_duration": (n,)}
+        for name, shape in shapes.items():
+            value = np.asarray(getattr(self, name), dtype=np.float64)
+            if value.shape != shape or not np.isfinite(value).all():
+                raise ValueError(f"WindDraws.{name} must be finite {shape}, got {value.shape}")
+            object.__setattr__(self, name, value)
+        if (self.gust_duration <= 0).any():
+            raise ValueError("WindDraws.gust_duration must be > 0 s")
+
+    def __len__(self) -> int:
+        return len(self.steady)
+
+    def take(self, index) -> WindDraws:
+        """The draws of the simulations ``index`` (an index array or slice)."""
+        return WindDraws(self.steady[index], self.gust_peak[index], self.gust_start[index],
+                         self.gust_duration[index])
+
+
+def draw_winds(rng: np.random.Generator, n: int, *, speed: tuple[float, float] = (0.0, 0.0),
+               directions_deg: tuple[float, float] = (0.0, 360.0), gust: float = 0.0,
+               gust_window: tuple[float, float] = (0.0, 5.0),
+               gust_seconds: tuple[float, float] = (0.5, 2.0)) -> WindDraws:
+    """``n`` random winds: a horizontal steady wind of speed uniform in ``speed`` [m/s] blowing
+    towards an angle uniform in ``directions_deg`` (degrees from world x towards y), and one
+    gust of peak magnitude uniform in [0, ``gust``] m/s in a uniformly random 3D direction,
+    starting uniformly in ``gust_window`` [s] and lasting uniformly ``gust_seconds`` [s]."""
+    lo, hi = (float(x) for x in speed)
+    angle = np.radians(rng.uniform(*directions_deg, size=n))
+    u = rng.uniform(lo, hi, size=n)
+    steady = np.stack([u * np.cos(angle), u * np.sin(angle), np.zeros(n)], axis=1)
+    direction = rng.normal(size=(n, 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    peak = direction * rng.uniform(0.0, gust, size=(n, 1))
+    return WindDraws(steady, peak, rng.uniform(*gust_window, size=n),
+                     rng.uniform(*gust_seconds, size=n))
+
+
 class Wind:
     """The wind of ``len(seeds)`` simulations over successive control intervals of ``dt`` s.
 
@@ -286,7 +341,8 @@ class Wind:
     elementwise, so neither the population's size nor its order changes a simulation's values.
     """
 
-    def __init__(self, config: WindConfig, seeds: np.ndarray, dt: float):
+    def __init__(self, config: WindConfig, seeds: np.ndarray, dt: float,
+                 draws: WindDraws | None = None):
         seeds = np.asarray(seeds, dtype=np.uint64)
         if seeds.ndim != 1:
             raise ValueError(f"seeds must be a 1-D array of uint64, got shape {seeds.shape}")
@@ -304,22 +360,44 @@ class Wind:
         self.axes = config.axes()
         self._ux, self._uy = float(self.axes[0, 0]), float(self.axes[0, 1])
         self._gusts = tuple(g for g in config.gusts if any(g.peak))
+        self.draws = draws
+        if draws is not None:
+            if len(draws) != self.nsim:
+                raise ValueError(f"draws are for {len(draws)} simulations, not {self.nsim}")
+            # each simulation's steady wind, airspeed and turbulence axes
+            self.steady = self.steady + draws.steady
+            self.airspeed = np.maximum(np.linalg.norm(self.steady, axis=1),
+                                       config.airspeed_floor)
+            r = np.hypot(self.steady[:, 0], self.steady[:, 1])
+            safe = np.where(r > 0.0, r, 1.0)
+            self._ux = np.where(r > 0.0, self.steady[:, 0] / safe, 1.0)
+            self._uy = np.where(r > 0.0, self.steady[:, 1] / safe, 0.0)
+            self._drawn_gust = bool(np.any(draws.gust_peak))
         self.turbulent = bool(np.any(self.sigma > 0.0)) and self.nsim > 0
         if self.turbulent:
             self._setup_turbulence()
 
     def _setup_turbulence(self) -> None:
-        theta = self.dt * self.airspeed / self.length  # dt / T per component
+        # dt / T per simulation and component (one row when all simulations share the airspeed)
+        airspeed = np.atleast_1d(self.airspeed)
+        theta = self.dt * airspeed[:, None] / self.length[None, :]
         # z1 = (u, v_1, w_1), z2 = (0, v_2, w_2): z1' = f11 z1 + f12 z2 + e1, z2' = f21 z1 + f22 z2
         # + e2; u is the exact Ornstein-Uhlenbeck step, a_k = exp(-dt V / L_u)
-        self._f = np.zeros((2, 2, 3))
-        self._g = np.zeros((2, 2, 3))  # the noise's Cholesky factor [[g11, 0], [g21, g22]]
-        self._f[0, 0, 0] = math.exp(-theta[0])
-        self._g[0, 0, 0] = math.sqrt(-math.expm1(-2.0 * theta[0]))
-        for c in (1, 2):
-            phi, q = dryden2_step(float(theta[c]))
-            self._f[:, :, c] = phi
-            self._g[:, :, c] = np.linalg.cholesky(q)
+        rows = len(theta)
+        self._f = np.zeros((2, 2, rows, 3))
+        self._g = np.zeros((2, 2, rows, 3))  # the noise's Cholesky factor [[g11, 0], [g21, g22]]
+        cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        for i in range(rows):
+            self._f[0, 0, i, 0] = math.exp(-theta[i, 0])
+            self._g[0, 0, i, 0] = math.sqrt(-math.expm1(-2.0 * theta[i, 0]))
+            for c in (1, 2):
+                key = float(theta[i, c])
+                if key not in cache:
+                    phi, q = dryden2_step(key)
+                    cache[key] = phi, np.linalg.cholesky(q)
+                self._f[:, :, i, c], self._g[:, :, i, c] = cache[key]
+        if rows == 1:  # shared: (3,) coefficients, broadcast over the simulations
+            self._f, self._g = self._f[:, :, 0], self._g[:, :, 0]
         s3 = math.sqrt(3.0)
         self._c1 = self.sigma * np.array([1.0, 0.5, 0.5])  # output = c1 z1 + c2 z2
         self._c2 = self.sigma * np.array([0.0, 0.5 * s3, 0.5 * s3])
@@ -341,16 +419,17 @@ class Wind:
         g = self._g
         e1 = np.empty((BLOCK, self.nsim, 3))
         e2 = np.zeros((BLOCK, self.nsim, 3))
-        e1[..., 0] = g[0, 0, 0] * xi[..., 0]
-        e1[..., 1:] = g[0, 0, 1:] * xi[..., [1, 3]]
-        e2[..., 1:] = g[1, 0, 1:] * xi[..., [1, 3]] + g[1, 1, 1:] * xi[..., [2, 4]]
+        e1[..., 0] = g[0, 0, ..., 0] * xi[..., 0]
+        e1[..., 1:] = g[0, 0, ..., 1:] * xi[..., [1, 3]]
+        e2[..., 1:] = g[1, 0, ..., 1:] * xi[..., [1, 3]] + g[1, 1, ..., 1:] * xi[..., [2, 4]]
         self._e1, self._e2 = e1, e2
         self._j = 0
 
     @property
     def still(self) -> bool:
         """No steady wind, no turbulence and no gusts: the wind is zero throughout."""
-        return not self.steady.any() and not self.turbulent and not self._gusts
+        drawn = self.draws is not None and self._drawn_gust
+        return not self.steady.any() and not self.turbulent and not self._gusts and not drawn
 
     def next(self) -> np.ndarray:
         """The world-frame wind (nsim, 3) [m/s] over the next control interval."""
@@ -363,6 +442,12 @@ class Wind:
                 f = g.factor(t)
                 if f:
                     base += f * np.asarray(g.peak)
+        if self.draws is not None and self._drawn_gust:
+            d = self.draws
+            phase = (t - d.gust_start) / d.gust_duration
+            f = np.where((phase >= 0.0) & (phase <= 1.0),
+                         0.5 * (1.0 - np.cos(2.0 * np.pi * phase)), 0.0)
+            base = base + f[:, None] * d.gust_peak
         if not self.turbulent:
             return np.broadcast_to(base, (self.nsim, 3)).copy()
         z1, z2 = self._z1, self._z2

@@ -36,7 +36,7 @@ import numpy as np
 
 from tombo import sim
 from tombo.controllers.ann import MLP
-from tombo.wind import WindConfig
+from tombo.wind import WindConfig, WindDraws
 
 LOOPBACK = "127.0.0.1"
 _LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
@@ -153,7 +153,7 @@ class _Worker:
 
     def run(self, controller: MLP, seconds: float, seeds: np.ndarray, wind: WindConfig | None,
             record: list[int], frame_dt: float | None, stop_on_touch: bool,
-            model_xml: str) -> sim.Result:
+            model_xml: str, options: dict) -> sim.Result:
         def progress(t: float) -> None:
             self.time = t
 
@@ -162,7 +162,7 @@ class _Worker:
             self.evaluator.model_xml = model_xml
             return self.evaluator.run(controller, seconds, seeds=seeds, wind=wind, record=record,
                                       frame_dt=frame_dt, stop_on_touch=stop_on_touch,
-                                      progress=progress)
+                                      progress=progress, **options)
 
 
 class RayEvaluator:
@@ -230,6 +230,8 @@ class RayEvaluator:
 
     def run(self, controller: MLP, seconds: float, *, seed: int = 0,
             seeds: np.ndarray | None = None, wind: WindConfig | None = None,
+            wind_draws: WindDraws | None = None,
+            start: tuple[np.ndarray, np.ndarray] | None = None, target=(0.0, 0.0, 10.0),
             record: Sequence[int] = (), frame_dt: float | None = None,
             stop_on_touch: bool = False,
             progress: Callable[[float], None] | None = None) -> sim.Result:
@@ -267,9 +269,12 @@ class RayEvaluator:
         for w, (a, b) in zip(self._workers, self.slices, strict=True):
             part = dataclasses.replace(controller, w1=controller.w1[a:b], b1=controller.b1[a:b],
                                        w2=controller.w2[a:b], b2=controller.b2[a:b])
+            options = {"target": tuple(float(x) for x in target),
+                       "wind_draws": None if wind_draws is None else wind_draws.take(slice(a, b)),
+                       "start": None if start is None else (start[0][a:b], start[1][a:b])}
             refs.append(w.run.remote(part, seconds, seeds[a:b], wind,
                                      [i - a for i in record if a <= i < b], frame_dt,
-                                     stop_on_touch, self.model_xml))
+                                     stop_on_touch, self.model_xml, options))
         if progress is not None:
             self._report(refs, progress)
         parts: list[sim.Result] = ray.get(refs)
@@ -305,7 +310,7 @@ class RayEvaluator:
         failures.sort(key=lambda f: (f.time, f.index))
         return sim.Result(parts[0].time, cat("altitude"), cat("up_dot"), cat("airtime"),
                           cat("touched"), cat("failed"), failures, dict(sorted(
-                              trajectories.items())), seeds)
+                              trajectories.items())), seeds, cat("horizontal"))
 
     def close(self) -> None:
         """Stop the workers; shut down the Ray instance if this evaluator started it (or

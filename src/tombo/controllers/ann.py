@@ -6,8 +6,10 @@
 One set of weights per individual; each layer is one batched matrix product for the whole
 population. The seed names the layers but not the activations or scalings; tombo's choices:
 
-- inputs: the nine observations of ``tombo.sim``, with the altitude multiplied by
-  ``altitude_scale`` = 0.1 /m (the 10 m target becomes 1; the other inputs are in [-1, 1]);
+- inputs: the nine observations of ``tombo.observations`` (``observations = "seed"``; the
+  extended sets ``velocity`` (15) and ``station`` (17) go beyond the seed), with the altitude
+  multiplied by ``altitude_scale`` = 0.1 /m (the 10 m target becomes 1; the seed's other inputs
+  are in [-1, 1]);
 - hidden: tanh, with biases;
 - outputs: a logistic sigmoid, with biases, mapped linearly onto each command's range, so every
   output is a valid command and a zero network commands the middle of every range.
@@ -17,8 +19,9 @@ amplitude, twist), in that order; 6 outputs give the fore pair and the hind pair
 each (left = right, seed §3.2).
 
 Genome layout (a flat float64 vector of ``NetworkSpec.size`` genes, row-major):
-``[W1 (9 x 24), b1 (24), W2 (24 x K), b2 (K)]``, with ``hidden = tanh(x @ W1 + b1)`` and
-``y = sigmoid(hidden @ W2 + b2)``; K = 12 gives 540 genes, K = 6 gives 390.
+``[W1 (I x 24), b1 (24), W2 (24 x K), b2 (K)]``, with ``hidden = tanh(x @ W1 + b1)`` and
+``y = sigmoid(hidden @ W2 + b2)``; with the seed's I = 9 inputs, K = 12 gives 540 genes, K = 6
+gives 390.
 """
 
 from __future__ import annotations
@@ -26,6 +29,8 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+
+from tombo import observations as obs_sets
 
 INPUTS = 9  # seed §3.2: 9 inputs
 HIDDEN = 24  # seed §3.2: 24 hidden units
@@ -35,19 +40,24 @@ ALTITUDE_SCALE = 0.1  # 1/m: the seed's 10 m target altitude becomes 1
 
 @dataclasses.dataclass(frozen=True)
 class NetworkSpec:
-    inputs: int = INPUTS
     hidden: int = HIDDEN
     outputs: int = 12
     altitude_scale: float = ALTITUDE_SCALE
+    observations: str = "seed"  # seed §3.2: the nine inputs; tombo.observations for the others
 
     def __post_init__(self):
         if self.outputs not in OUTPUTS:
             raise ValueError(f"network outputs must be 12 or 6 (seed §3.2), got {self.outputs}")
-        if self.inputs != INPUTS:
-            raise ValueError(f"network inputs must be {INPUTS} (the observations), got "
-                             f"{self.inputs}")
+        if self.observations not in obs_sets.SETS:
+            raise ValueError(f"network observations must be one of {', '.join(obs_sets.SETS)}, "
+                             f"got {self.observations!r}")
         if self.hidden < 1:
             raise ValueError(f"network hidden must be >= 1, got {self.hidden}")
+
+    @property
+    def inputs(self) -> int:
+        """Network inputs: the size of the observation set."""
+        return obs_sets.SETS[self.observations]
 
     @property
     def size(self) -> int:
@@ -55,7 +65,7 @@ class NetworkSpec:
         return self.inputs * self.hidden + self.hidden + self.hidden * self.outputs + self.outputs
 
     def unpack(self, genomes: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Genomes (P, size) -> W1 (P, 9, H), b1 (P, H), W2 (P, H, K), b2 (P, K), as views."""
+        """Genomes (P, size) -> W1 (P, I, H), b1 (P, H), W2 (P, H, K), b2 (P, K), as views."""
         genomes = np.asarray(genomes, dtype=np.float64)
         if genomes.ndim != 2 or genomes.shape[1] != self.size:
             raise ValueError(f"genomes must be (P, {self.size}) for {self.inputs}-{self.hidden}-"
@@ -92,6 +102,11 @@ class MLP:
     @property
     def population(self) -> int:
         return self.w1.shape[0]
+
+    @property
+    def observations(self) -> str:
+        """The observation set this network reads (``tombo.sim`` asks for it)."""
+        return self.spec.observations
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         x = np.array(obs, dtype=np.float64)

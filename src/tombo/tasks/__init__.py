@@ -6,8 +6,9 @@ New tasks are new modules registered in ``TASKS``, not edits of old ones.
 """
 
 from tombo.tasks.hover import HoverTask
+from tombo.tasks.station import StationTask
 
-TASKS = {HoverTask.name: HoverTask}
+TASKS = {HoverTask.name: HoverTask, StationTask.name: StationTask}
 
 
 def make(name: str, **params):
@@ -17,4 +18,4 @@ def make(name: str, **params):
     return TASKS[name](**params)
 
 
-__all__ = ["TASKS", "HoverTask", "make"]
+__all__ = ["TASKS", "HoverTask", "StationTask", "make"]

@@ -40,6 +40,11 @@ class HoverTask:
             if not np.isfinite(getattr(self, key)):
                 raise ValueError(f"task {key} must be a finite number")
 
+    @property
+    def target(self) -> tuple[float, float, float]:
+        """The point the flight is measured from (the start is above the origin)."""
+        return (0.0, 0.0, self.target_altitude)
+
     def terms(self, result) -> dict[str, np.ndarray]:
         """Each weighted term, summed over the episode's control steps, (P,) each."""
         dis = result.altitude - self.target_altitude
@@ -57,12 +62,18 @@ class HoverTask:
         return flight_metrics(result, self.target_altitude)
 
 
-def flight_metrics(result, target_altitude: float) -> dict[str, np.ndarray]:
-    """Airtime, RMS and max altitude error and mean uprightness over the airborne part."""
+def flight_metrics(result, target_altitude: float,
+                   target_xy=(0.0, 0.0)) -> dict[str, np.ndarray]:
+    """Airtime, RMS and max altitude error, mean uprightness and the horizontal drift from
+    ``target_xy`` (RMS and max) over the airborne part."""
     airborne = result.time[None, :] <= result.airtime[:, None] + 1e-9
     airborne &= np.isfinite(result.altitude)
     err = np.where(airborne, result.altitude - target_altitude, np.nan)
     up = np.where(airborne, result.up_dot, np.nan)
+    drift = np.full(err.shape, np.nan)
+    if result.horizontal is not None:
+        d = np.linalg.norm(result.horizontal - np.asarray(target_xy, dtype=float), axis=2)
+        drift = np.where(airborne, d, np.nan)
     with warnings.catch_warnings():  # an individual with no airborne step gives NaN
         warnings.simplefilter("ignore", RuntimeWarning)
         return {
@@ -70,4 +81,6 @@ def flight_metrics(result, target_altitude: float) -> dict[str, np.ndarray]:
             "altitude_rmse_m": np.sqrt(np.nanmean(err * err, axis=1)),
             "altitude_max_error_m": np.nanmax(np.abs(err), axis=1),
             "mean_up_dot": np.nanmean(up, axis=1),
+            "drift_rms_m": np.sqrt(np.nanmean(drift * drift, axis=1)),
+            "drift_max_m": np.nanmax(drift, axis=1),
         }

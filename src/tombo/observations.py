@@ -1,0 +1,107 @@
+"""What a controller sees: the seed's nine observations, and two extended sets beyond the seed.
+
+    obs = observe("velocity", qpos, qvel, flap_dofs, target=(0, 0, 10))   # (P, 15)
+
+Every set starts with the seed's nine (§3.2; the default of the ``paper-*`` presets), computed
+from the batch's state after the previous control step:
+
+=====  =====================================================================================
+index  meaning (set ``seed``: 0-8)
+=====  =====================================================================================
+0, 1   sin, cos of the roll tilt: the angle, in the body's lateral (y-z) plane, between the
+       body's up axis and world up projected onto that plane: atan2(g_y, g_z), where g is
+       world up in body coordinates
+2, 3   sin, cos of the pitch tilt: the same in the longitudinal (x-z) plane, atan2(g_x, g_z)
+4      altitude of the thorax [m] (the network scales it by ``altitude_scale``)
+5-8    flap direction of each wing (fore_left, fore_right, hind_left, hind_right): +1 rising,
+       -1 falling (the sign of the flap hinge's velocity)
+=====  =====================================================================================
+
+Set ``velocity`` (15) adds what a flyer needs to damp its motion, which the seed's set lacks
+(it sees its altitude but not how fast it changes):
+
+=====  =====================================================================================
+9      vertical velocity [m/s]
+10, 11 horizontal velocity in the heading frame [m/s]: forward (along the body's x axis
+       projected on the ground), left
+12-14  angular velocity in the body frame (roll, pitch, yaw rates) times ``RATE_SCALE`` s
+=====  =====================================================================================
+
+Set ``station`` (17) adds the way back to a point, for station keeping:
+
+=====  =====================================================================================
+15, 16 horizontal offset of the target from the thorax in the heading frame (forward, left),
+       clipped to +-``OFFSET_CLIP`` m
+=====  =====================================================================================
+
+The heading frame turns with the body's yaw only, so these inputs do not depend on which way
+the world's axes point: a wind from a new direction looks like one the controller has met at
+another heading.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tombo import wings
+
+SETS = {"seed": 9, "velocity": 15, "station": 17}
+NAMES = ("sin_roll", "cos_roll", "sin_pitch", "cos_pitch", "altitude",
+         "flap_fore_left", "flap_fore_right", "flap_hind_left", "flap_hind_right",
+         "climb_rate", "forward_speed", "left_speed", "roll_rate", "pitch_rate", "yaw_rate",
+         "target_forward", "target_left")
+RATE_SCALE = 0.1  # s: body rates of ~10 rad/s (a tumble) become ~1
+OFFSET_CLIP = 2.0  # [m]: farther targets look 2 m away (the direction still shows the way)
+
+
+def size(name: str) -> int:
+    """Inputs of the set ``name``; ValueError naming the sets for an unknown one."""
+    if name not in SETS:
+        raise ValueError(f"observations must be one of {', '.join(SETS)}, got {name!r}")
+    return SETS[name]
+
+
+def world_up_in_body(qpos: np.ndarray) -> np.ndarray:
+    """World up (0, 0, 1) in the body frame of the free joint's quaternion, (P, 3)."""
+    w, x, y, z = qpos[:, 3], qpos[:, 4], qpos[:, 5], qpos[:, 6]  # unit (MuJoCo normalises)
+    return np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)
+
+
+def heading(qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """cos and sin of the yaw: the body's x axis projected on the ground (P,) each."""
+    w, x, y, z = qpos[:, 3], qpos[:, 4], qpos[:, 5], qpos[:, 6]
+    fx, fy = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z)  # body x in world coordinates
+    r = np.hypot(fx, fy)
+    safe = r > 1e-12
+    r = np.where(safe, r, 1.0)
+    return np.where(safe, fx / r, 1.0), np.where(safe, fy / r, 0.0)
+
+
+def observe(name: str, qpos: np.ndarray, qvel: np.ndarray, flap_dofs: np.ndarray,
+            target=(0.0, 0.0, 10.0), up: np.ndarray | None = None) -> np.ndarray:
+    """The observation set ``name`` (P, size(name)) from the batch's state; ``up`` may pass
+    ``world_up_in_body(qpos)`` when it is at hand."""
+    n = size(name)
+    g = world_up_in_body(qpos) if up is None else up
+    obs = np.empty((qpos.shape[0], n))
+    for col, (a, b) in ((0, (1, 2)), (2, (0, 2))):  # roll: (g_y, g_z); pitch: (g_x, g_z)
+        r = np.hypot(g[:, a], g[:, b])
+        safe = r > 1e-12
+        obs[:, col] = np.where(safe, g[:, a] / np.where(safe, r, 1.0), 0.0)
+        obs[:, col + 1] = np.where(safe, g[:, b] / np.where(safe, r, 1.0), 1.0)
+    obs[:, 4] = qpos[:, 2]
+    obs[:, 5:9] = wings.flap_direction(qvel, flap_dofs)
+    if n == 9:
+        return obs
+    c, s = heading(qpos)
+    vx, vy = qvel[:, 0], qvel[:, 1]  # the free joint's linear velocity is in world coordinates
+    obs[:, 9] = qvel[:, 2]
+    obs[:, 10] = c * vx + s * vy
+    obs[:, 11] = -s * vx + c * vy
+    obs[:, 12:15] = qvel[:, 3:6] * RATE_SCALE  # angular velocity: body coordinates
+    if n == 15:
+        return obs
+    dx, dy = target[0] - qpos[:, 0], target[1] - qpos[:, 1]
+    obs[:, 15] = np.clip(c * dx + s * dy, -OFFSET_CLIP, OFFSET_CLIP)
+    obs[:, 16] = np.clip(-s * dx + c * dy, -OFFSET_CLIP, OFFSET_CLIP)
+    return obs

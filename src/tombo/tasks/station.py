@@ -1,0 +1,69 @@
+"""Station keeping: hold a point in 3D, upright, against the wind (beyond the seed).
+
+    value = sum over control steps i of
+            ( w1 / (dz_i^2 + 1) + w3 / (dh_i^2 + 1) + w2 * YDot_i )
+
+with dz_i the altitude minus the target altitude, dh_i the horizontal distance from the target
+point (target_x, target_y) and YDot_i = body up . world up, all after control step i: the
+seed's Eq. 2 with a horizontal term of the same long-tailed shape (1 at the point, half at 1 m
+off). A dragonfly that drifts with the wind keeps the altitude term but loses the horizontal one.
+
+==========  =====================================================  ==================
+term        per control step                                       weight
+==========  =====================================================  ==================
+altitude    1 / (dz_i^2 + 1)                                       w1 = 225 (seed's)
+position    1 / (dh_i^2 + 1)                                       w3 = 225
+upright     YDot_i                                                 w2 = 2 (seed's)
+==========  =====================================================  ==================
+
+A failed simulation scores ``-inf``. Its controllers want the ``station`` observations (the
+target's offset in the heading frame, ``tombo.observations``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from tombo.tasks.hover import TARGET_ALTITUDE, W1, W2, flight_metrics
+
+W3 = 225.0  # the horizontal term weighs as the altitude term (w1)
+
+
+@dataclasses.dataclass(frozen=True)
+class StationTask:
+    name = "station"
+    target_altitude: float = TARGET_ALTITUDE
+    target_x: float = 0.0
+    target_y: float = 0.0
+    w1: float = W1
+    w2: float = W2
+    w3: float = W3
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            if not np.isfinite(getattr(self, f.name)):
+                raise ValueError(f"task {f.name} must be a finite number")
+
+    @property
+    def target(self) -> tuple[float, float, float]:
+        return (self.target_x, self.target_y, self.target_altitude)
+
+    def terms(self, result) -> dict[str, np.ndarray]:
+        """Each weighted term, summed over the episode's control steps, (P,) each."""
+        dz = result.altitude - self.target_altitude
+        dh2 = ((result.horizontal - np.array([self.target_x, self.target_y])) ** 2).sum(axis=2)
+        return {
+            "altitude": self.w1 * np.sum(1.0 / (dz * dz + 1.0), axis=1),
+            "position": self.w3 * np.sum(1.0 / (dh2 + 1.0), axis=1),
+            "upright": self.w2 * np.sum(result.up_dot, axis=1),
+        }
+
+    def fitness(self, result) -> np.ndarray:
+        value = sum(self.terms(result).values())
+        return np.where(result.failed | ~np.isfinite(value), -np.inf, value)
+
+    def metrics(self, result) -> dict[str, np.ndarray]:
+        """Per-individual figures: airtime, altitude error, uprightness, drift from the point."""
+        return flight_metrics(result, self.target_altitude, (self.target_x, self.target_y))

@@ -1,0 +1,120 @@
+"""Training under variation (beyond the seed): each individual flies several flights per
+generation, each from its own start and in its own wind, and one robust number sums them up.
+
+    plan = Conditions.draw(config, model, generation_seed, population)
+    result = evaluator.run(plan.controller(net), seconds, seeds=plan.seeds, start=plan.start,
+                           wind_draws=plan.wind_draws, ...)
+    fitness = aggregate(task.fitness(result), plan, config)     # (population,)
+
+Per generation K = ``episode.evaluations`` conditions are drawn (start state from ``[start]``,
+steady wind and gust from ``wind.random_*``, random drag points and turbulence from their seeds)
+and every individual flies all K: common random numbers, so that individuals are compared on the
+same flights and selection sees their differences rather than the luck of the draw. The batch
+holds population x K simulations, individual i's flight j at index i K + j. The config's own
+wind (``[wind]`` steady, turbulence, gust) applies to every flight besides.
+
+With every knob at its default (K = 1, no start variation, no random wind) this is the seed's
+setting: the start keyframe, the generation's seeds, one flight.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+
+from tombo import sim
+from tombo.wind import WindDraws, draw_winds
+
+_STREAM = 0x56415259  # "VARY": this module's random stream of a generation
+
+
+@dataclasses.dataclass(frozen=True)
+class Conditions:
+    population: int
+    evaluations: int
+    seeds: np.ndarray  # (P K,) the simulations' seeds (random drag points, turbulence)
+    start: tuple[np.ndarray, np.ndarray] | None  # qpos (P K, nq), qvel (P K, nv)
+    wind_draws: WindDraws | None
+
+    @property
+    def size(self) -> int:
+        return self.population * self.evaluations
+
+    @classmethod
+    def draw(cls, config: dict, model: mujoco.MjModel, seed: int, population: int) -> Conditions:
+        k = config["episode"]["evaluations"]
+        if k == 1 and not varied(config):  # the seed's setting: one flight per individual
+            return cls(population, 1, sim.individual_seeds(seed, population), None, None)
+        flight_seeds = sim.individual_seeds(seed, k)
+        rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(_STREAM,)))
+        start = draw_starts(model, rng, k, config["start"])
+        w = config["wind"]
+        draws = None
+        if w["random_speed"][1] > 0 or w["random_gust"] > 0:
+            seconds = config["episode"]["seconds"]
+            draws = draw_winds(rng, k, speed=tuple(w["random_speed"]),
+                               directions_deg=tuple(w["random_directions"]),
+                               gust=w["random_gust"], gust_window=(0.0, max(seconds - 1.0, 0.0)))
+        tile = np.tile(np.arange(k), population)  # flight j of each individual: condition j
+        return cls(population, k, flight_seeds[tile],
+                   (start[0][tile], start[1][tile]),
+                   None if draws is None else draws.take(tile))
+
+    def controller(self, net):
+        """The population's networks, each repeated for its K flights."""
+        if self.evaluations == 1:
+            return net
+        return dataclasses.replace(net, w1=np.repeat(net.w1, self.evaluations, axis=0),
+                                   b1=np.repeat(net.b1, self.evaluations, axis=0),
+                                   w2=np.repeat(net.w2, self.evaluations, axis=0),
+                                   b2=np.repeat(net.b2, self.evaluations, axis=0))
+
+
+def varied(config: dict) -> bool:
+    """Whether the config varies the start or the wind per flight."""
+    w = config["wind"]
+    return any(v > 0 for v in config["start"].values()) or w["random_speed"][1] > 0 or \
+        w["random_gust"] > 0
+
+
+def draw_starts(model: mujoco.MjModel, rng: np.random.Generator, n: int,
+                start: dict) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` start states around the model's start keyframe (``[start]`` of the config)."""
+    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "start")
+    qpos = np.tile(model.key_qpos[key] if key >= 0 else model.qpos0, (n, 1))
+    qvel = np.zeros((n, model.nv))
+    qpos[:, 2] += rng.uniform(-1.0, 1.0, n) * start["altitude_jitter"]
+    roll = rng.uniform(-1.0, 1.0, n) * start["tilt"]
+    pitch = rng.uniform(-1.0, 1.0, n) * start["tilt"]
+    yaw = rng.uniform(-1.0, 1.0, n) * start["yaw"]
+    for i in range(n):  # yaw, then pitch, then roll (z-y-x)
+        quat = np.zeros(4)
+        mujoco.mju_euler2Quat(quat, np.array([roll[i], pitch[i], yaw[i]]), "XYZ")
+        qpos[i, 3:7] = quat
+    direction = rng.normal(size=(n, 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    qvel[:, 0:3] = direction * (start["speed"] * np.cbrt(rng.uniform(0.0, 1.0, (n, 1))))
+    qvel[:, 3:6] = rng.uniform(-1.0, 1.0, (n, 3)) * start["rate"]
+    return qpos, qvel
+
+
+def aggregate(fitness: np.ndarray, conditions: Conditions, config: dict) -> np.ndarray:
+    """Each individual's K flights' fitness (P K,) -> one (P,): their mean or a low quantile
+    (``episode.aggregate``, ``episode.quantile``); a failed flight (-inf) fails the individual."""
+    f = np.asarray(fitness, dtype=np.float64).reshape(conditions.population,
+                                                      conditions.evaluations)
+    if conditions.evaluations == 1:
+        return f[:, 0]
+    with np.errstate(invalid="ignore"):
+        if config["episode"]["aggregate"] == "quantile":
+            out = np.quantile(f, config["episode"]["quantile"], axis=1)
+        else:
+            out = f.mean(axis=1)
+    return np.where(np.isfinite(f).all(axis=1), out, -np.inf)
+
+
+def per_individual(values: np.ndarray, conditions: Conditions, how=np.min) -> np.ndarray:
+    """A (P K,) per-flight figure (airtime, ...) -> (P,) by ``how`` over each one's flights."""
+    return how(np.asarray(values).reshape(conditions.population, conditions.evaluations), axis=1)
