@@ -211,8 +211,9 @@ def test_contact_gate_leaves_landings_bit_identical(random_model):
         runs.append((ev.run(net, 2.0, seed=4, wind=wind, record=range(6), frame_dt=0.0005),
                      np.array(flags)))
     (gated, flags), (always, flags_on) = runs
-    contact_off = (flags & mujoco.mjtDisableBit.mjDSBL_CONTACT) != 0
-    assert contact_off[:20].all() and not (flags_on & mujoco.mjtDisableBit.mjDSBL_CONTACT).any()  # off at 2 m, on near the ground
+    bit = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    contact_off = (flags & bit) != 0
+    assert contact_off[:20].all() and not (flags_on & bit).any()  # off at 2 m; always on
     assert gated.touched.sum() >= 3 and not contact_off[-20:, gated.touched].any()
     for i in range(6):
         np.testing.assert_array_equal(gated.trajectories[i].qpos, always.trajectories[i].qpos)

@@ -267,9 +267,9 @@ def wind_config(config: dict[str, Any]):
 
 
 def task(config: dict[str, Any]):
-    from tombo import tasks
-
     import dataclasses
+
+    from tombo import tasks
 
     name = config["task"]["name"]
     fields = {f.name for f in dataclasses.fields(tasks.TASKS[name])}  # (station's keys: w3, ...)

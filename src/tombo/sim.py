@@ -24,7 +24,8 @@ the root moves at a bounded speed); up in the air collision detection finds noth
 
 A simulation whose controller sends a non-finite command, or that goes non-finite, raises
 MuJoCo's error or any MuJoCo warning is marked failed with the time and the message, stops
-being stepped, and its records after that are NaN; the others go on. Same seed, same results, at any thread count.
+being stepped, and its records after that are NaN; the others go on. Same seed, same results,
+at any thread count.
 """
 
 from __future__ import annotations
