@@ -23,7 +23,8 @@ def test_reproduce_quick_writes_the_report_and_figures(tmp_path):
     assert proc.returncode == 0, proc.stderr
     report = (out / "REPORT.md").read_text()
     for section in ("1. Before learning", "2. Six outputs", "3. Twelve outputs",
-                    "4. Longer training episodes", "5. Wind", "6. The seed's GA"):
+                    "4. Longer training episodes", "5. Wind", "6. The seed's GA",
+                    "7. Beyond the paper", "Ablation"):
         assert section in report
     assert "Quick mode" in report and "seed (paper)" in report
     figures = sorted((out / "figures").glob("*.png"))
@@ -34,6 +35,24 @@ def test_reproduce_quick_writes_the_report_and_figures(tmp_path):
         assert f"(figures/{fig.name})" in report  # every figure is shown in the report
     # every run trained with 3 seeds
     assert len(list((out / "runs").glob("paper-12-seed*"))) == 3
+
+
+def test_reproduce_only_beyond(tmp_path):
+    out = tmp_path / "beyond"
+    cmd = [sys.executable, "-m", "tombo.cli", "reproduce", "--out", str(out), "--quick"]
+    proc = subprocess.run([*cmd, "--only", "beyond"], capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    report = (out / "REPORT.md").read_text()
+    assert "7. Beyond the paper" in report and "1. Before learning" not in report
+    for preset in ("robust", "station"):
+        assert len(list((out / "runs").glob(f"{preset}-seed*"))) == 2
+        assert f"(figures/{preset}_wind_path.png)" in report
+    assert "drift RMS" in report and "still air" in report and "| wind |" in report
+    bad = subprocess.run([*cmd, "--only", "beyond,loops"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "loops" in bad.stderr
+    partial = subprocess.run([*cmd, "--only", "six,beyond"], capture_output=True, text=True)
+    assert partial.returncode == 2 and "--only" in partial.stderr
 
 
 def test_plot_a_run(tmp_path):

@@ -254,8 +254,14 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     seeds = tuple(range(args.seeds))
     if args.seeds < 1:
         raise UsageError("--seeds must be >= 1")
-    path = reproduce(args.out, quick=args.quick, seeds=seeds, threads=args.threads,
-                     log=lambda text: print(text, file=sys.stderr))
+    only = tuple(k.strip() for k in args.only.split(",")) if args.only else None
+    try:
+        path = reproduce(args.out, quick=args.quick, seeds=seeds, threads=args.threads,
+                         log=lambda text: print(text, file=sys.stderr), only=only)
+    except ValueError as e:
+        if "experiment" not in str(e) and "--only" not in str(e):
+            raise
+        raise UsageError(str(e)) from None
     print(f"report: {path}")
     return 0
 
@@ -371,8 +377,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("train", help="evolve a controller (seed §4)")
-    p.add_argument("--preset", default=None, choices=("paper-12", "paper-6"),
-                   help="the seed's settings with 12 or 6 outputs (default paper-12)")
+    from tombo.config import PRESETS  # (standard library only: a light import)
+
+    p.add_argument("--preset", default=None, choices=tuple(PRESETS),
+                   help="paper-12, paper-6: the seed's settings with 12 or 6 outputs (default "
+                   "paper-12); robust, station: beyond the seed, in wind")
     p.add_argument("--config", default=None, metavar="FILE.toml",
                    help="a config file (the keys of a run's config.toml)")
     p.add_argument("--out", default=None, metavar="DIR",
@@ -414,6 +423,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="tiny budgets: a smoke test (< 5 min)")
     p.add_argument("--seeds", type=int, default=3, help="training seeds per experiment")
     p.add_argument("--threads", type=int, default=None)
+    p.add_argument("--only", default=None, metavar="KEYS",
+                   help="comma-separated experiments to run: before, six, twelve, episodes, "
+                   "wind, optimizers (the seed's), beyond (beyond the paper); default all")
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("plot", help="fitness curve and flight path of a run")

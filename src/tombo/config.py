@@ -57,6 +57,9 @@ DEFAULTS: dict[str, Any] = {
         "outputs": 12,  # seed §3.2: 12 (per wing) or 6 (per pair)
         "hidden": 24,  # seed §3.2
         "observations": "seed",  # seed §3.2: the nine inputs; velocity | station: beyond it
+        # beyond the seed: the command (frequency Hz, amplitude rad, twist rad) a zero network
+        # sends every wing; [0, 0, 0]: none, the middle of each range (the seed's mapping)
+        "trim": [0.0, 0.0, 0.0],
     },
     "model": {
         "scale": 1.0,  # seed §3.1: the 10x dragonfly
@@ -85,6 +88,11 @@ DEFAULTS: dict[str, Any] = {
         "random_directions": [0.0, 360.0],
         "random_gust": 0.0,
     },
+    "curriculum": {
+        # beyond the seed: generation g trains at min(1, (g + 1) / ramp_generations) of every
+        # variation (start, random wind, turbulence); 0: none
+        "ramp_generations": 0,
+    },
     "ga": {},  # filled from the optimizers' parameters below
     "cmaes": {},
 }
@@ -92,7 +100,24 @@ DEFAULTS: dict[str, Any] = {
 PRESETS: dict[str, dict[str, Any]] = {
     "paper-12": {},
     "paper-6": {"generations": 80, "network": {"outputs": 6}},  # seed §5: 6 outputs, 80 gens
+    # beyond the seed: flight that stays up in wind (docs/reproduction/REPORT.md, "Beyond the
+    # paper", has the experiments behind each value)
+    "robust": {
+        "optimizer": "cmaes",  # report §6: CMA-ES beat the seed's GA at equal evaluations
+        "curriculum": {"ramp_generations": 20},  # the first third: from still air up to wind
+        "generations": 60,
+        "population": 24,
+        # 5 s episodes teach 5 s flights (a 5 s-trained controller fell after ~30 s): 15 s
+        "episode": {"seconds": 15.0, "evaluations": 2, "aggregate": "mean"},
+        "start": {"altitude_jitter": 1.0, "tilt": 0.3, "yaw": 3.14159, "speed": 0.5,
+                  "rate": 1.0},
+        "network": {"observations": "velocity", "hidden": 12, "trim": [35.0, 1.05, 1.2]},
+        "wind": {"turbulence": "moderate", "random_speed": [0.0, 2.5],
+                 "random_directions": [-135.0, 135.0], "random_gust": 3.0},
+    },
 }
+PRESETS["station"] = {**PRESETS["robust"], "task": {"name": "station"},
+                      "network": {**PRESETS["robust"]["network"], "observations": "station"}}
 
 CHOICES = {
     "optimizer": ("ga", "cmaes"),
@@ -263,7 +288,13 @@ def wind_config(config: dict[str, Any]):
 
     w = config["wind"]
     gusts = (Gust(tuple(w["gust"]), w["gust_at"], w["gust_seconds"]),) if any(w["gust"]) else ()
-    return WindConfig(steady=tuple(w["steady"]), turbulence=w["turbulence"], gusts=gusts)
+    wind = WindConfig(steady=tuple(w["steady"]), turbulence=w["turbulence"], gusts=gusts)
+    scale = w.get("turbulence_scale", 1.0)  # a curriculum's ramp (tombo.variation)
+    if wind.turbulence != "none" and scale < 1.0:
+        sigma, length = wind.dryden()
+        wind = WindConfig(steady=wind.steady, turbulence=wind.turbulence,
+                          sigma=tuple(sigma * scale), gusts=gusts)
+    return wind
 
 
 def task(config: dict[str, Any]):

@@ -22,7 +22,8 @@ from tombo.controllers.ann import MLP
 from tombo.model import build_model_and_xml
 from tombo.tasks.hover import flight_metrics
 
-KEYS = ("airtime_s", "altitude_rmse_m", "altitude_max_error_m", "mean_up_dot")
+KEYS = ("airtime_s", "altitude_rmse_m", "altitude_max_error_m", "mean_up_dot", "drift_rms_m",
+        "drift_max_m")
 
 
 def evaluate_controller(path, *, duration: float = 120.0, drag: str = "random", seed: int = 0,
@@ -40,9 +41,10 @@ def evaluate_controller(path, *, duration: float = 120.0, drag: str = "random", 
     wind = wind if wind is not None else cfg.wind_config(config)
     evaluator = sim.Evaluator(model, episodes, threads=threads,
                               control_dt=config["episode"]["control_dt"], model_xml=model_xml)
+    target = cfg.task(config).target
     result = evaluator.run(net, duration, seed=seed, wind=wind, stop_on_touch=True,
-                           record=[0] if trajectory else [], frame_dt=frame_dt)
-    metrics = flight_metrics(result, config["task"]["target_altitude"])
+                           target=target, record=[0] if trajectory else [], frame_dt=frame_dt)
+    metrics = flight_metrics(result, target[2], target[:2])
     if trajectory:
         traj = result.trajectories[0]
         traj.meta.update({"controller": str(controller["path"]), "drag": drag,
@@ -77,6 +79,8 @@ def format_report(r: dict) -> str:
              f"  altitude RMSE    {r['altitude_rmse_m']:8.3f} m",
              f"  altitude max err {r['altitude_max_error_m']:8.3f} m",
              f"  mean up . z      {r['mean_up_dot']:8.3f}",
+             f"  drift RMS / max  {r['drift_rms_m']:8.3f} / {r['drift_max_m']:.3f} m "
+             "(horizontal, from the target point)",
              f"  failed           {r['failed']:8d}"]
     if "trajectory" in r:
         lines.append(f"  trajectory: {r['trajectory']}")

@@ -126,8 +126,9 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
             genomes, state = opt.ask(state)
             controller = MLP.from_genomes(genomes, spec, ranges)
             seed = generation_seed(config["seed"], g)
-            plan = variation.Conditions.draw(config, model, seed, config["population"])
-            result = episode(evaluator, controller, config, seed, plan)
+            now = variation.at_generation(config, g)  # (the curriculum's ramp, if any)
+            plan = variation.Conditions.draw(now, model, seed, config["population"])
+            result = episode(evaluator, controller, now, seed, plan)
             fitness = variation.aggregate(task.fitness(result), plan, config)
             state = opt.tell(state, genomes, fitness)
             rows.append(_metrics_row(g + 1, fitness, result, plan,

@@ -15,6 +15,10 @@ wind (``[wind]`` steady, turbulence, gust) applies to every flight besides.
 
 With every knob at its default (K = 1, no start variation, no random wind) this is the seed's
 setting: the start keyframe, the generation's seeds, one flight.
+
+Curriculum (``curriculum.ramp_generations`` = R > 0): generation g trains at the fraction
+min(1, (g + 1) / R) of every variation (start ranges, random wind speeds and gust, turbulence
+intensity), so that the first generations learn to fly at all before they learn to fly in wind.
 """
 
 from __future__ import annotations
@@ -70,6 +74,21 @@ class Conditions:
                                    b1=np.repeat(net.b1, self.evaluations, axis=0),
                                    w2=np.repeat(net.w2, self.evaluations, axis=0),
                                    b2=np.repeat(net.b2, self.evaluations, axis=0))
+
+
+def at_generation(config: dict, generation: int) -> dict:
+    """The config that generation ``generation`` trains with, after the curriculum's ramp."""
+    ramp = config["curriculum"]["ramp_generations"]
+    if ramp <= 0 or generation + 1 >= ramp:
+        return config
+    f = (generation + 1) / ramp
+    out = {**config, "start": {k: v * f for k, v in config["start"].items()},
+           "wind": dict(config["wind"])}
+    w = out["wind"]
+    w["random_speed"] = [v * f for v in w["random_speed"]]
+    w["random_gust"] *= f
+    w["turbulence_scale"] = f
+    return out
 
 
 def varied(config: dict) -> bool:

@@ -12,7 +12,9 @@ population. The seed names the layers but not the activations or scalings; tombo
   are in [-1, 1]);
 - hidden: tanh, with biases;
 - outputs: a logistic sigmoid, with biases, mapped linearly onto each command's range, so every
-  output is a valid command and a zero network commands the middle of every range.
+  output is a valid command and a zero network commands the middle of every range; or, with a
+  ``trim`` (frequency, amplitude, twist) given (beyond the seed), the sigmoid is shifted so that
+  a zero network commands the trim on every wing (and the range stays the whole range).
 
 12 outputs give each wing (fore_left, fore_right, hind_left, hind_right) its own (frequency,
 amplitude, twist), in that order; 6 outputs give the fore pair and the hind pair one triple
@@ -44,8 +46,13 @@ class NetworkSpec:
     outputs: int = 12
     altitude_scale: float = ALTITUDE_SCALE
     observations: str = "seed"  # seed §3.2: the nine inputs; tombo.observations for the others
+    trim: tuple[float, float, float] = (0.0, 0.0, 0.0)  # (0, 0, 0): none, the seed's mid-range
 
     def __post_init__(self):
+        object.__setattr__(self, "trim", tuple(float(x) for x in self.trim))
+        if len(self.trim) != 3 or not all(np.isfinite(self.trim)):
+            raise ValueError(f"network trim must be 3 finite numbers (frequency Hz, amplitude "
+                             f"rad, twist rad), got {self.trim}")
         if self.outputs not in OUTPUTS:
             raise ValueError(f"network outputs must be 12 or 6 (seed §3.2), got {self.outputs}")
         if self.observations not in obs_sets.SETS:
@@ -108,12 +115,26 @@ class MLP:
         """The observation set this network reads (``tombo.sim`` asks for it)."""
         return self.spec.observations
 
+    def trim_offset(self) -> np.ndarray:
+        """(K,) what the trim adds before the sigmoid: logit of the trim's place in each range
+        (zeros without a trim; a trim at a range's end is taken 1 % inside it)."""
+        if not any(self.spec.trim):
+            return np.zeros(self.spec.outputs)
+        lo, hi = self.ranges[..., 0], self.ranges[..., 1]  # (4, 3)
+        frac = np.clip((np.array(self.spec.trim) - lo) / (hi - lo), 0.01, 0.99)
+        if self.spec.outputs == 6:
+            frac = frac[[0, 2]]
+        return np.log(frac / (1.0 - frac)).ravel()
+
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         x = np.array(obs, dtype=np.float64)
         x[:, 4] *= self.spec.altitude_scale
         h = np.tanh(np.matmul(x[:, None, :], self.w1)[:, 0] + self.b1)
         # the logistic sigmoid, written through tanh so that no exp overflows
-        y = 0.5 + 0.5 * np.tanh(0.5 * (np.matmul(h[:, None, :], self.w2)[:, 0] + self.b2))
+        z = np.matmul(h[:, None, :], self.w2)[:, 0] + self.b2
+        if any(self.spec.trim):
+            z = z + self.trim_offset()
+        y = 0.5 + 0.5 * np.tanh(0.5 * z)
         y = y.reshape(len(y), -1, 3)
         if y.shape[1] == 2:  # fore pair, hind pair: left = right
             y = y[:, [0, 0, 1, 1]]

@@ -10,7 +10,12 @@ Experiments (seed §5 and §6; each trained with every seed of ``seeds``):
 3. 12 outputs at 80 and 120 generations (Figs. 4, 5, Table 2): curves, airtime, altitude error;
 4. training episodes of 5, 10 and 20 s at an equal simulated-time budget (the seed's claim);
 5. wind (§6, which exploded for the seed): trained in wind and turbulence, tested in them;
-6. the seed's GA against CMA-ES at equal evaluations.
+6. the seed's GA against CMA-ES at equal evaluations;
+7. beyond the paper (``tombo.report.beyond``): the ``robust`` and ``station`` presets, 5
+   training seeds each, 300 s tests in still air and in wind, and an ablation.
+
+``only`` (``--only``) runs some of them (keys: before, six, twelve, episodes, wind, optimizers,
+beyond); the report then has those sections.
 
 Every number in the report is measured by this run; the seed's results are quoted from the paper
 and marked as such. Runs land in ``OUT/runs/...``; a reproduce that is interrupted and started
@@ -35,7 +40,7 @@ from tombo import runs, sim, wings
 from tombo.controllers.ann import MLP
 from tombo.io import write_text
 from tombo.model import build_model_and_xml
-from tombo.report import figures
+from tombo.report import beyond, figures
 from tombo.testflight import evaluate_controller
 from tombo.train import train
 from tombo.trajectory import Trajectory
@@ -87,7 +92,17 @@ def yaw_rate(traj: Trajectory, airtime: float) -> float:
 
 class Reproduction:
     def __init__(self, out: Path, *, quick: bool, seeds=SEEDS, threads: int | None = None,
-                 log: Callable[[str], None] = print):
+                 log: Callable[[str], None] = print, only: tuple[str, ...] | None = None):
+        unknown = set(only or ()) - set(EXPERIMENTS)
+        if unknown:
+            raise ValueError(f"unknown experiment(s) {', '.join(sorted(unknown))}; choose from "
+                             f"{', '.join(EXPERIMENTS)}")
+        self.only = tuple(only) if only else EXPERIMENTS
+        seed_part = [k for k in EXPERIMENTS if k != "beyond"]
+        if any(k in self.only for k in seed_part) and not all(k in self.only for k in seed_part):
+            raise ValueError("--only: a report takes either every experiment of the seed (before, "
+                             "six, twelve, episodes, wind, optimizers) or none of them; run "
+                             "beyond alone or with all six")
         self.out = Path(out)
         self.quick = quick
         self.budget = QUICK if quick else FULL
@@ -125,6 +140,17 @@ class Reproduction:
                      f"{config['episode']['seconds']:g} s")
             train(config, run)
         return run
+
+    def beyond_config(self, preset: str, seed: int, overrides: dict) -> dict:
+        """A beyond-the-paper preset's config (quick: tiny budgets)."""
+        flat = {"seed": seed, "threads": self.threads or 0, **overrides}
+        if self.quick:
+            flat.update({"generations": 2, "population": 6, "episode.seconds": 0.5,
+                         "episode.evaluations": min(2, cfg.load(preset=preset)["episode"][
+                             "evaluations"])})
+            if "episode.evaluations" in overrides:
+                flat["episode.evaluations"] = overrides["episode.evaluations"]
+        return cfg.load(preset=preset, overrides=flat)
 
     def controller_at(self, run: Path, generation: int) -> Path:
         """The best controller after ``generation`` generations, from that checkpoint."""
@@ -209,8 +235,11 @@ class Reproduction:
                 "wind", "paper-12", "g120", **WIND_TRAINING)),
             ("optimizers", "6. GA vs CMA-ES", lambda: self.train_and_test(
                 "cmaes", "paper-12", "g120", optimizer="cmaes")),
+            ("beyond", "7. Beyond the paper", lambda: beyond.run(self, self.quick)),
         ]
         for key, title, step in plan:
+            if key not in self.only:
+                continue
             self.log(f"{title} ...")
             start = time.perf_counter()
             results[key] = step()
@@ -231,10 +260,15 @@ class Reproduction:
     # --- the report -----------------------------------------------------------------------
 
     def write_report(self, results: dict) -> Path:
-        from tombo.report.text import report_markdown
+        from tombo.report.text import beyond_only_markdown, report_markdown
 
         fig = self.out / "figures"
         fig.mkdir(parents=True, exist_ok=True)
+        seed_part = [k for k in EXPERIMENTS if k != "beyond"]
+        if any(k not in results for k in seed_part):  # --only beyond
+            made = beyond.figures(results["beyond"], fig)
+            text = beyond_only_markdown(self, results, made, machine())
+            return self._write(text, results)
         figures_made = {}
         for key, title in (("six", "6 outputs (seed Table 1)"),
                            ("twelve", "12 outputs (seed Table 2)"),
@@ -262,7 +296,12 @@ class Reproduction:
                     f"{name}: median flight ({median.airtime_s:.1f} s airtime)")
         figures_made["airtime"] = figures.airtime_distributions(
             groups, fig / "airtime.png", self.budget.test_seconds)
+        if "beyond" in results:
+            figures_made.update(beyond.figures(results["beyond"], fig))
         text = report_markdown(self, results, figures_made, machine())
+        return self._write(text, results)
+
+    def _write(self, text: str, results: dict) -> Path:
         path = self.out / "REPORT.md"
         write_text(path, text)
         write_text(self.out / "results.json", json.dumps(summary_json(results, self.wall),
@@ -270,12 +309,16 @@ class Reproduction:
         return path
 
 
+EXPERIMENTS = ("before", "six", "twelve", "episodes", "wind", "optimizers", "beyond")
 WIND_TRAINING = {"wind.steady": [2.0, 0.0, 0.0], "wind.turbulence": "moderate"}
 
 
 def summary_json(results: dict, wall: dict) -> dict:
     out = {"wall_s": wall}
     for key, r in results.items():
+        if key == "beyond":
+            out[key] = beyond.summary(r)
+            continue
         out[key] = {name: [dataclasses.asdict(f) | {"trajectory": str(f.trajectory)}
                            for f in flights] for name, flights in r["flights"].items()}
     return out
@@ -305,6 +348,7 @@ def _commit() -> str:
 
 
 def reproduce(out: str | Path, *, quick: bool = False, seeds=SEEDS, threads: int | None = None,
-              log: Callable[[str], None] = print) -> Path:
-    """Run every experiment and write ``OUT/REPORT.md``; returns its path."""
-    return Reproduction(Path(out), quick=quick, seeds=seeds, threads=threads, log=log).run()
+              log: Callable[[str], None] = print, only: tuple[str, ...] | None = None) -> Path:
+    """Run every experiment (or ``only`` those) and write ``OUT/REPORT.md``; returns its path."""
+    return Reproduction(Path(out), quick=quick, seeds=seeds, threads=threads, log=log,
+                        only=only).run()

@@ -1,0 +1,193 @@
+"""Experiment 7 of ``tombo reproduce``: beyond the paper, flight that stays up, in wind.
+
+    tombo reproduce --only beyond --out repro      # this experiment alone
+
+Trains the ``robust`` and ``station`` presets with each of ``SEEDS`` (5 training seeds) and
+tests every controller twice, each flight up to ``TEST_SECONDS`` in random drag with test seeds
+not used in training:
+
+- still air;
+- wind: ``TEST_WIND`` m/s steady towards world -x (180 degrees: outside the training
+  directions of both presets, -135 to 135 degrees), moderate Dryden turbulence, and one
+  1 - cosine gust of ``TEST_GUST`` m/s across the wind at ``TEST_GUST_AT`` s.
+
+Targets (the issue's): airtime = the whole test for at least 4 of 5 seeds with altitude RMS
+error <= 0.3 m, in both conditions, and <= 15 min of training per seed on 2 cores. The ablation
+trains the robust preset (training seed 0) with one knob removed at a time and runs the same two
+tests.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from tombo import runs
+from tombo.testflight import evaluate_controller
+from tombo.wind import Gust, WindConfig
+
+SEEDS = (0, 1, 2, 3, 4)
+TEST_SECONDS = 300.0
+TEST_WIND = 2.0  # [m/s]
+TEST_GUST = 3.0  # [m/s]
+TEST_GUST_AT = 150.0  # [s]
+TEST_GUST_SECONDS = 2.0  # [s]
+TARGET_RMSE_M = 0.3
+TARGET_TRAIN_S = 15 * 60.0
+TEST_SEED_STILL, TEST_SEED_WIND = 2000, 3000  # + training seed: seeds training never used
+
+# the robust preset with one knob removed (config overrides)
+ABLATION = {
+    "no trim (seed's mid-range outputs)": {"network.trim": [0.0, 0.0, 0.0]},
+    "seed's 9 observations": {"network.observations": "seed"},
+    "no wind in training": {"wind.turbulence": "none", "wind.random_speed": [0.0, 0.0],
+                            "wind.random_gust": 0.0},
+}
+
+
+def test_winds(seconds: float) -> dict[str, WindConfig]:
+    gust_at = min(TEST_GUST_AT, seconds / 2)
+    return {
+        "still air": WindConfig(),
+        "wind": WindConfig(steady=(-TEST_WIND, 0.0, 0.0), turbulence="moderate",
+                           gusts=(Gust((0.0, TEST_GUST, 0.0), gust_at, TEST_GUST_SECONDS),)),
+    }
+
+
+@dataclasses.dataclass
+class Tested:
+    """One training run and its two test flights."""
+
+    label: str
+    seed: int
+    run: Path
+    train_wall_s: float
+    tests: dict[str, dict]  # condition -> tombo eval's report
+
+
+def run(rep, quick: bool) -> dict:
+    """Train and test (``rep``: the Reproduction, for its config, training and paths)."""
+    seconds = 4.0 if quick else TEST_SECONDS
+    winds = test_winds(seconds)
+    seeds = rep.seeds[:2] if quick else SEEDS
+
+    def one(label: str, preset: str, seed: int, overrides: dict) -> Tested:
+        config = rep.beyond_config(preset, seed, overrides)
+        path = rep.trained(f"{label}-seed{seed}", config)
+        wall = float(runs.read_metrics(path)["wall_s"][-1])
+        tests = {}
+        for k, (name, wind) in enumerate(winds.items()):
+            traj = rep.out / "flights" / f"{label}-{k}-seed{seed}.npz"
+            test_seed = (TEST_SEED_STILL if k == 0 else TEST_SEED_WIND) + seed
+            tests[name] = evaluate_controller(path, duration=seconds, drag="random",
+                                              seed=test_seed, wind=wind, threads=rep.threads,
+                                              trajectory=str(traj), frame_dt=0.02)
+        return Tested(label, seed, path, wall, tests)
+
+    out = {"seconds": seconds, "winds": {k: dataclasses.asdict(w) for k, w in winds.items()}}
+    for preset in ("robust", "station"):
+        rep.log(f"  {preset}: {len(seeds)} training seeds")
+        out[preset] = [one(preset, preset, s, {}) for s in seeds]
+    out["ablation"] = {}
+    for name, overrides in ABLATION.items():
+        slug = "ablation-" + "".join(c if c.isalnum() else "-" for c in name.split(" (")[0])
+        rep.log(f"  ablation: {name}")
+        out["ablation"][name] = one(slug, "robust", seeds[0], overrides)
+    return out
+
+
+def passed(t: Tested, condition: str, seconds: float) -> bool:
+    r = t.tests[condition]
+    return r["airtime_s"] >= seconds - 1e-6 and r["altitude_rmse_m"] <= TARGET_RMSE_M
+
+
+def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
+    seconds = results["seconds"]
+    lines = [f"## 7. Beyond the paper: flight that stays up, in wind - {wall_s / 60:.0f} min", "",
+             "The seed's best dragonfly fell after about 90 s and its wind experiment never ran. "
+             "Two presets go beyond it (`tombo train --preset robust`, `--preset station`): "
+             "training under variation (each individual flies several flights per generation "
+             "from random starts, in random steady winds, gusts and moderate turbulence, scored "
+             "by the mean), extended observations (velocities and body rates; station keeping "
+             "adds the way back to the point), a trim for the outputs (a zero network commands "
+             "35 Hz, 1.05 rad, 1.2 rad twist: close to hover) and CMA-ES. Every controller is "
+             f"tested for up to {seconds:g} s in random drag, in still air and in wind "
+             f"({TEST_WIND:g} m/s towards -x, a direction outside the training range of -135 "
+             f"to 135 degrees, moderate Dryden turbulence and a {TEST_GUST:g} m/s 1 - cosine "
+             f"gust across it at {min(TEST_GUST_AT, seconds / 2):g} s), with test seeds not "
+             "used in training.", ""]
+    for preset, what in (("robust", "hover (the seed's Eq. 2)"),
+                         ("station", "station keeping (Eq. 2 plus a horizontal term)")):
+        rows = results[preset]
+        lines += [f"### `{preset}`: {what}", "",
+                  "| training seed | training wall [s] | condition | airtime [s] | altitude RMS "
+                  "[m] | altitude max [m] | drift RMS [m] | drift max [m] | target met |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+        for t in rows:
+            for cond, r in t.tests.items():
+                lines.append(
+                    f"| {t.seed} | {t.train_wall_s:.0f} | {cond} | {r['airtime_s']:.1f} | "
+                    f"{r['altitude_rmse_m']:.3f} | {r['altitude_max_error_m']:.2f} | "
+                    f"{r['drift_rms_m']:.2f} | {r['drift_max_m']:.2f} | "
+                    f"{'yes' if passed(t, cond, seconds) else 'no'} |")
+        lines.append("")
+        for cond in rows[0].tests:
+            n = sum(passed(t, cond, seconds) for t in rows)
+            verdict = "met" if n >= 4 and len(rows) >= 5 else "NOT met"
+            lines.append(f"- {cond}: {n} of {len(rows)} seeds fly the whole {seconds:g} s "
+                         f"with altitude RMS <= {TARGET_RMSE_M} m: target (4 of 5) {verdict}.")
+        slow = max(t.train_wall_s for t in rows)
+        lines.append(f"- training wall time: at most {slow:.0f} s per seed (target "
+                     f"<= {TARGET_TRAIN_S:.0f} s): {'met' if slow <= TARGET_TRAIN_S else 'NOT met'}.")
+        lines += ["", f"![{preset} training]({_rel(figs[preset + '_fitness'], out)})",
+                  "", f"![{preset} in wind]({_rel(figs[preset + '_path'], out)})", ""]
+    lines += ["### Ablation: the robust preset with one knob removed (training seed 0)", "",
+              "| removed | training wall [s] | still air: airtime [s] / RMS [m] | wind: airtime "
+              "[s] / RMS [m] |", "| --- | --- | --- | --- |"]
+    base = results["robust"][0]
+    for name, t in [("nothing (the robust preset)", base), *results["ablation"].items()]:
+        s, w = t.tests["still air"], t.tests["wind"]
+        lines.append(f"| {name} | {t.train_wall_s:.0f} | {s['airtime_s']:.1f} / "
+                     f"{s['altitude_rmse_m']:.3f} | {w['airtime_s']:.1f} / "
+                     f"{w['altitude_rmse_m']:.3f} |")
+    lines.append("")
+    return lines
+
+
+def figures(results: dict, fig: Path) -> dict:
+    from tombo.report import figures as f
+    from tombo.trajectory import Trajectory
+
+    made = {}
+    for preset in ("robust", "station"):
+        rows = results[preset]
+        made[f"{preset}_fitness"] = f.fitness_curves(
+            {preset: [runs.read_metrics(t.run) for t in rows]}, fig / f"{preset}_fitness.png",
+            f"Fitness transition: {preset} (mean of each individual's flights)")
+        median = sorted(rows, key=lambda t: t.tests["wind"]["altitude_rmse_m"])[len(rows) // 2]
+        traj = Trajectory.load(median.tests["wind"]["trajectory"])
+        made[f"{preset}_path"] = f.flight_path(
+            traj, fig / f"{preset}_wind_path.png",
+            f"{preset}, in wind: median seed ({median.tests['wind']['airtime_s']:.0f} s)")
+    return made
+
+
+def summary(results: dict) -> dict:
+    def flat(t: Tested) -> dict:
+        return {"seed": t.seed, "run": str(t.run), "train_wall_s": t.train_wall_s,
+                "tests": {k: {key: v for key, v in r.items() if key != "per_episode"}
+                          for k, r in t.tests.items()}}
+
+    return {"seconds": results["seconds"],
+            **{p: [flat(t) for t in results[p]] for p in ("robust", "station")},
+            "ablation": {k: flat(t) for k, t in results["ablation"].items()}}
+
+
+def _rel(path: Path, out: Path) -> str:
+    return str(Path(path).relative_to(out))
+
+
+def median_of(values) -> float:
+    return float(np.median(np.asarray(values, float)))
