@@ -101,6 +101,35 @@ def test_same_seed_is_bit_identical_at_any_thread_count(reference, tmp_path):
     assert not np.array_equal(third.best_genome, result.best_genome)
 
 
+def test_elites_known_from_the_last_generation_are_not_flown_again(reference, tmp_path,
+                                                                   monkeypatch):
+    from tombo import sim
+    from tombo.train import deterministic
+
+    run, result = reference
+    assert deterministic(_config())
+    assert not deterministic(_config(**{"air.mode": "random"}))
+    assert not deterministic(_config(**{"wind.turbulence": "light"}))
+    assert not deterministic(_config(**{"start.tilt": 0.1}))
+    flown = []
+    original = sim.Evaluator.run
+
+    def counting(self, *args, skip=None, **kwargs):
+        flown.append(self.population - (0 if skip is None else int(skip.sum())))
+        return original(self, *args, skip=skip, **kwargs)
+
+    monkeypatch.setattr(sim.Evaluator, "run", counting)
+    again = train(_config(), tmp_path / "again", reuse=False)
+    assert flown == [6] * 4
+    flown.clear()
+    reused = train(_config(), tmp_path / "reused")
+    assert flown[0] == 6 and all(n <= 4 for n in flown[1:])  # the GA's 2 elites: known
+    for other in (again, reused):
+        np.testing.assert_array_equal(other.best_genome, result.best_genome)
+    np.testing.assert_array_equal(_metrics(tmp_path / "again"), _metrics(run))
+    np.testing.assert_array_equal(_metrics(tmp_path / "reused"), _metrics(run))
+
+
 def test_resume_after_an_interruption_is_bit_identical(reference, tmp_path):
     run, result = reference
     target = tmp_path / "interrupted"

@@ -89,8 +89,9 @@ DEFAULTS: dict[str, Any] = {
         "random_gust": 0.0,
     },
     "curriculum": {
-        # beyond the seed: generation g trains at min(1, (g + 1) / ramp_generations) of every
-        # variation (start, random wind, turbulence); 0: none
+        # beyond the seed (tombo.variation): still air before generation wind_from, then the
+        # wind ramps up over ramp_generations; both 0: none
+        "wind_from": 0,
         "ramp_generations": 0,
     },
     "ga": {},  # filled from the optimizers' parameters below
@@ -104,13 +105,16 @@ PRESETS: dict[str, dict[str, Any]] = {
     # paper", has the experiments behind each value)
     "robust": {
         "optimizer": "cmaes",  # report §6: CMA-ES beat the seed's GA at equal evaluations
-        "curriculum": {"ramp_generations": 20},  # the first third: from still air up to wind
-        "generations": 60,
-        "population": 24,
+        "generations": 120,
+        "population": 24,  # ~ pycma's default for ~450 genes (4 + 3 ln n = 22)
+        # still air first: CMA-ES learns to hover in ~40 generations; then the wind ramps in
+        "curriculum": {"wind_from": 40, "ramp_generations": 50},
         # 5 s episodes teach 5 s flights (a 5 s-trained controller fell after ~30 s): 15 s
         "episode": {"seconds": 15.0, "evaluations": 2, "aggregate": "mean"},
         "start": {"altitude_jitter": 1.0, "tilt": 0.3, "yaw": 3.14159, "speed": 0.5,
                   "rate": 1.0},
+        # the altitude error input (velocity set) took 15 s still-air training from 50,000 to
+        # 338,500 of 340,500 at 30-60 generations
         "network": {"observations": "velocity", "hidden": 12, "trim": [35.0, 1.05, 1.2]},
         "wind": {"turbulence": "moderate", "random_speed": [0.0, 2.5],
                  "random_directions": [-135.0, 135.0], "random_gust": 3.0},
@@ -272,6 +276,9 @@ def validate(config: dict[str, Any]) -> None:
     if not a <= b:
         raise ConfigError(f"config key 'wind.random_directions' must be [from, to] degrees with "
                           f"from <= to, got {[a, b]}")
+    for key in ("wind_from", "ramp_generations"):
+        if config["curriculum"][key] < 0:
+            raise ConfigError(f"config key 'curriculum.{key}' must be >= 0")
     if config["wind"]["random_gust"] < 0:
         raise ConfigError("config key 'wind.random_gust' must be >= 0")
 

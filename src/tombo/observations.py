@@ -17,20 +17,23 @@ index  meaning (set ``seed``: 0-8)
        -1 falling (the sign of the flap hinge's velocity)
 =====  =====================================================================================
 
-Set ``velocity`` (15) adds what a flyer needs to damp its motion, which the seed's set lacks
-(it sees its altitude but not how fast it changes):
+Set ``velocity`` (16) adds what a flyer needs to hold an altitude and damp its motion, which
+the seed's set lacks (it sees its altitude, scaled so that 10 m is 1, but neither the error in
+metres nor how fast it changes):
 
 =====  =====================================================================================
-9      vertical velocity [m/s]
-10, 11 horizontal velocity in the heading frame [m/s]: forward (along the body's x axis
+9      altitude error: altitude - target altitude [m], clipped to +-``OFFSET_CLIP`` m (a
+       network holds 0.1 m with unit-size weights, where the seed's input 4 needs ~100x)
+10     vertical velocity [m/s]
+11, 12 horizontal velocity in the heading frame [m/s]: forward (along the body's x axis
        projected on the ground), left
-12-14  angular velocity in the body frame (roll, pitch, yaw rates) times ``RATE_SCALE`` s
+13-15  angular velocity in the body frame (roll, pitch, yaw rates) times ``RATE_SCALE`` s
 =====  =====================================================================================
 
-Set ``station`` (17) adds the way back to a point, for station keeping:
+Set ``station`` (18) adds the way back to a point, for station keeping:
 
 =====  =====================================================================================
-15, 16 horizontal offset of the target from the thorax in the heading frame (forward, left),
+16, 17 horizontal offset of the target from the thorax in the heading frame (forward, left),
        clipped to +-``OFFSET_CLIP`` m
 =====  =====================================================================================
 
@@ -45,13 +48,13 @@ import numpy as np
 
 from tombo import wings
 
-SETS = {"seed": 9, "velocity": 15, "station": 17}
+SETS = {"seed": 9, "velocity": 16, "station": 18}
 NAMES = ("sin_roll", "cos_roll", "sin_pitch", "cos_pitch", "altitude",
          "flap_fore_left", "flap_fore_right", "flap_hind_left", "flap_hind_right",
-         "climb_rate", "forward_speed", "left_speed", "roll_rate", "pitch_rate", "yaw_rate",
-         "target_forward", "target_left")
+         "altitude_error", "climb_rate", "forward_speed", "left_speed", "roll_rate",
+         "pitch_rate", "yaw_rate", "target_forward", "target_left")
 RATE_SCALE = 0.1  # s: body rates of ~10 rad/s (a tumble) become ~1
-OFFSET_CLIP = 2.0  # [m]: farther targets look 2 m away (the direction still shows the way)
+OFFSET_CLIP = 2.0  # [m]: farther errors look 2 m (the direction still shows the way)
 
 
 def size(name: str) -> int:
@@ -95,13 +98,14 @@ def observe(name: str, qpos: np.ndarray, qvel: np.ndarray, flap_dofs: np.ndarray
         return obs
     c, s = heading(qpos)
     vx, vy = qvel[:, 0], qvel[:, 1]  # the free joint's linear velocity is in world coordinates
-    obs[:, 9] = qvel[:, 2]
-    obs[:, 10] = c * vx + s * vy
-    obs[:, 11] = -s * vx + c * vy
-    obs[:, 12:15] = qvel[:, 3:6] * RATE_SCALE  # angular velocity: body coordinates
-    if n == 15:
+    obs[:, 9] = np.clip(qpos[:, 2] - target[2], -OFFSET_CLIP, OFFSET_CLIP)
+    obs[:, 10] = qvel[:, 2]
+    obs[:, 11] = c * vx + s * vy
+    obs[:, 12] = -s * vx + c * vy
+    obs[:, 13:16] = qvel[:, 3:6] * RATE_SCALE  # angular velocity: body coordinates
+    if n == 16:
         return obs
     dx, dy = target[0] - qpos[:, 0], target[1] - qpos[:, 1]
-    obs[:, 15] = np.clip(c * dx + s * dy, -OFFSET_CLIP, OFFSET_CLIP)
-    obs[:, 16] = np.clip(-s * dx + c * dy, -OFFSET_CLIP, OFFSET_CLIP)
+    obs[:, 16] = np.clip(c * dx + s * dy, -OFFSET_CLIP, OFFSET_CLIP)
+    obs[:, 17] = np.clip(-s * dx + c * dy, -OFFSET_CLIP, OFFSET_CLIP)
     return obs

@@ -214,6 +214,7 @@ class Evaluator:
             start: tuple[np.ndarray, np.ndarray] | None = None, target=(0.0, 0.0, 10.0),
             record: Sequence[int] = (),
             frame_dt: float | None = None, stop_on_touch: bool = False,
+            skip: np.ndarray | None = None,
             progress: Callable[[float], None] | None = None) -> Result:
         """Simulate every individual for ``seconds`` under ``controller``.
 
@@ -235,6 +236,8 @@ class Evaluator:
             control step).
           stop_on_touch: stop simulating an individual once it touches the ground (its
             recorded trajectory then ends ``LANDED_FRAMES_S`` after the touch).
+          skip: (P,) bool, individuals not to simulate at all (their records are NaN; the
+            caller knows their results already).
           progress: called with the simulated time after each control step.
         """
         P, m = self.population, self.model
@@ -272,7 +275,7 @@ class Evaluator:
         failed = np.zeros(P, dtype=bool)
         failures: list[Failure] = []
         warnings0 = self.batch.warning[:, :, 1].copy()  # mjWarningStat: (lastinfo, number)
-        active = np.ones(P, dtype=bool)
+        active = np.ones(P, dtype=bool) if skip is None else ~np.asarray(skip, dtype=bool)
         up = world_up_in_body(self.qpos)
 
         step = 0
@@ -306,9 +309,10 @@ class Evaluator:
             altitude[:, k] = self.qpos[:, 2]
             up_dot[:, k] = up[:, 2]
             horizontal[:, k] = self.qpos[:, 0:2]
-            if failed.any():
-                altitude[failed, k] = up_dot[failed, k] = np.nan
-                horizontal[failed, k] = np.nan
+            if failed.any() or skip is not None:
+                gone = failed if skip is None else failed | skip
+                altitude[gone, k] = up_dot[gone, k] = np.nan
+                horizontal[gone, k] = np.nan
             new_touch = ~failed & ~touched & (self.ncon > 0)
             if new_touch.any():
                 airtime[new_touch] = t

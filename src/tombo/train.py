@@ -64,8 +64,40 @@ def make_evaluator(config: dict, model, population: int):
     return sim.Evaluator(model, population, threads=threads, control_dt=control_dt)
 
 
+def deterministic(config: dict) -> bool:
+    """Whether a genome's flight is the same in every generation: uniform drag, no turbulence,
+    no per-flight variation (the seed's setting). Then a genome flown in the previous generation
+    (the GA's elites) need not fly again: its result is known to the bit."""
+    return (config["air"]["mode"] == "uniform" and config["wind"]["turbulence"] == "none"
+            and config["episode"]["evaluations"] == 1 and not variation.varied(config))
+
+
+class ResultCache:
+    """The previous generation's results by genome (bytes), for a deterministic episode."""
+
+    FIELDS = ("altitude", "up_dot", "horizontal", "airtime", "touched")
+
+    def __init__(self):
+        self.rows: dict[bytes, dict] = {}
+
+    def known(self, genomes: np.ndarray) -> np.ndarray:
+        return np.array([g.tobytes() in self.rows for g in genomes], dtype=bool)
+
+    def fill(self, result: sim.Result, genomes: np.ndarray, known: np.ndarray) -> None:
+        for i in np.flatnonzero(known):
+            row = self.rows[genomes[i].tobytes()]
+            for name in self.FIELDS:
+                getattr(result, name)[i] = row[name]
+
+    def keep(self, result: sim.Result, genomes: np.ndarray) -> None:
+        self.rows = {g.tobytes(): {name: np.copy(getattr(result, name)[i])
+                                   for name in self.FIELDS}
+                     for i, g in enumerate(genomes) if not result.failed[i]}
+
+
 def episode(evaluator, controller, config: dict, seed: int,
-            conditions: variation.Conditions | None = None) -> sim.Result:
+            conditions: variation.Conditions | None = None,
+            skip: np.ndarray | None = None) -> sim.Result:
     """One evaluation episode under the config's episode and wind settings (and, when given,
     each flight's own start and wind: ``tombo.variation``)."""
     ep = config["episode"]
@@ -76,14 +108,20 @@ def episode(evaluator, controller, config: dict, seed: int,
         controller = conditions.controller(controller)
     else:
         options = {"seed": seed}
+    if skip is not None and skip.any():
+        options["skip"] = skip
     return evaluator.run(controller, ep["seconds"], wind=cfg.wind_config(config),
                          target=cfg.task(config).target,
                          stop_on_touch=ep["after_touch"] == "hold", **options)
 
 
 def train(config: dict, out: str | Path, *, resume: bool = False,
-          progress: Callable[[Generation], None] | None = None) -> TrainResult:
-    """Run (or resume) a training run into the directory ``out``."""
+          progress: Callable[[Generation], None] | None = None,
+          reuse: bool = True) -> TrainResult:
+    """Run (or resume) a training run into the directory ``out``.
+
+    ``reuse``: in a deterministic episode (``deterministic``), genomes flown in the previous
+    generation are not flown again (bit-identical results; ``reuse=False`` flies them)."""
     run = Path(out)
     text = cfg.dumps(config)
     identity = cfg.identity(config)
@@ -121,6 +159,8 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
     best_genome, best_fitness = opt.best(state) if start else (None, -np.inf)
     flights = config["population"] * config["episode"]["evaluations"]
     evaluator = make_evaluator(config, model, flights)
+    cache = ResultCache() if reuse and deterministic(config) and \
+        config["backend"] == "local" else None
     try:
         for g in range(start, config["generations"]):
             genomes, state = opt.ask(state)
@@ -128,7 +168,11 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
             seed = generation_seed(config["seed"], g)
             now = variation.at_generation(config, g)  # (the curriculum's ramp, if any)
             plan = variation.Conditions.draw(now, model, seed, config["population"])
-            result = episode(evaluator, controller, now, seed, plan)
+            known = cache.known(genomes) if cache is not None else None
+            result = episode(evaluator, controller, now, seed, plan, skip=known)
+            if cache is not None:
+                cache.fill(result, genomes, known)
+                cache.keep(result, genomes)
             fitness = variation.aggregate(task.fitness(result), plan, config)
             state = opt.tell(state, genomes, fitness)
             rows.append(_metrics_row(g + 1, fitness, result, plan,

@@ -16,9 +16,11 @@ wind (``[wind]`` steady, turbulence, gust) applies to every flight besides.
 With every knob at its default (K = 1, no start variation, no random wind) this is the seed's
 setting: the start keyframe, the generation's seeds, one flight.
 
-Curriculum (``curriculum.ramp_generations`` = R > 0): generation g trains at the fraction
-min(1, (g + 1) / R) of every variation (start ranges, random wind speeds and gust, turbulence
-intensity), so that the first generations learn to fly at all before they learn to fly in wind.
+Curriculum (``curriculum.wind_from`` = W, ``curriculum.ramp_generations`` = R): generation g
+(counted from 0) trains in still air before W, then at the fraction min(1, (g + 1 - W) / R) of
+the wind (turbulence intensity, random steady wind speeds, random gust; the config's own steady
+wind and gust too), so that the first generations learn to fly at all before they learn to fly
+in wind. The start variation applies from the first generation. W = R = 0: no curriculum.
 """
 
 from __future__ import annotations
@@ -77,18 +79,25 @@ class Conditions:
 
 
 def at_generation(config: dict, generation: int) -> dict:
-    """The config that generation ``generation`` trains with, after the curriculum's ramp."""
-    ramp = config["curriculum"]["ramp_generations"]
-    if ramp <= 0 or generation + 1 >= ramp:
+    """The config that generation ``generation`` trains with, after the curriculum."""
+    c = config["curriculum"]
+    start, ramp = c["wind_from"], c["ramp_generations"]
+    if start <= 0 and ramp <= 0:
         return config
-    f = (generation + 1) / ramp
-    out = {**config, "start": {k: v * f for k, v in config["start"].items()},
-           "wind": dict(config["wind"])}
-    w = out["wind"]
+    f = min(1.0, max(0.0, (generation + 1 - start) / ramp)) if ramp > 0 else \
+        float(generation >= start)
+    if f >= 1.0:
+        return config
+    w = dict(config["wind"])
     w["random_speed"] = [v * f for v in w["random_speed"]]
     w["random_gust"] *= f
-    w["turbulence_scale"] = f
-    return out
+    w["steady"] = [v * f for v in w["steady"]]
+    w["gust"] = [v * f for v in w["gust"]]
+    if f == 0.0:
+        w["turbulence"] = "none"
+    else:
+        w["turbulence_scale"] = f
+    return {**config, "wind": w}
 
 
 def varied(config: dict) -> bool:

@@ -7,7 +7,7 @@ One set of weights per individual; each layer is one batched matrix product for 
 population. The seed names the layers but not the activations or scalings; tombo's choices:
 
 - inputs: the nine observations of ``tombo.observations`` (``observations = "seed"``; the
-  extended sets ``velocity`` (15) and ``station`` (17) go beyond the seed), with the altitude
+  extended sets ``velocity`` (16) and ``station`` (18) go beyond the seed), with the altitude
   multiplied by ``altitude_scale`` = 0.1 /m (the 10 m target becomes 1; the seed's other inputs
   are in [-1, 1]);
 - hidden: tanh, with biases;

@@ -139,8 +139,9 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
             lines.append(f"- {cond}: {n} of {len(rows)} seeds fly the whole {seconds:g} s "
                          f"with altitude RMS <= {TARGET_RMSE_M} m: target (4 of 5) {verdict}.")
         slow = max(t.train_wall_s for t in rows)
+        met = "met" if slow <= TARGET_TRAIN_S else "NOT met"
         lines.append(f"- training wall time: at most {slow:.0f} s per seed (target "
-                     f"<= {TARGET_TRAIN_S:.0f} s): {'met' if slow <= TARGET_TRAIN_S else 'NOT met'}.")
+                     f"<= {TARGET_TRAIN_S:.0f} s): {met}.")
         lines += ["", f"![{preset} training]({_rel(figs[preset + '_fitness'], out)})",
                   "", f"![{preset} in wind]({_rel(figs[preset + '_path'], out)})", ""]
     lines += ["### Ablation: the robust preset with one knob removed (training seed 0)", "",
