@@ -38,6 +38,12 @@ def test_constant_commands_and_a_plain_summary():
     assert "2 dragonflies" in proc.stdout and "0 failed" in proc.stdout
 
 
+def test_negative_wind_vectors_need_no_equals_sign():
+    proc = tombo("simulate", "--population", "1", "--seconds", "0.05", "--json",
+                 "--wind", "-2,0,0", "--gust", "-1,0,0", "--gust-at", "0.01")
+    assert json.loads(proc.stdout)["failed"] == []
+
+
 @pytest.mark.parametrize("args, message", [
     (("simulate", "--wind", "1,2"), "--wind must be three numbers"),
     (("simulate", "--commands", "fast"), "--commands must be F,A,TAU"),

@@ -481,7 +481,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+VECTOR_OPTIONS = ("--wind", "--gust")
+
+
+def _join_negative_vectors(argv: list[str]) -> list[str]:
+    """``--wind -2,0,0`` as ``--wind=-2,0,0`` (argparse takes "-2,0,0" for an option)."""
+    out, i = [], 0
+    while i < len(argv):
+        if argv[i] in VECTOR_OPTIONS and i + 1 < len(argv) and argv[i + 1].startswith("-") \
+                and argv[i + 1][1:2].isdigit():
+            out.append(f"{argv[i]}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(argv[i])
+        i += 1
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = _join_negative_vectors(list(sys.argv[1:] if argv is None else argv))
     args = build_parser().parse_args(argv)
     from tombo.config import ConfigError
     from tombo.runs import RunError
