@@ -130,6 +130,17 @@ def test_elites_known_from_the_last_generation_are_not_flown_again(reference, tm
     np.testing.assert_array_equal(_metrics(tmp_path / "reused"), _metrics(run))
 
 
+def test_keep_latest_holds_the_latest_generations_best(tmp_path):
+    config = _config(**{"episode.keep": "latest", "start.tilt": 0.2})
+    result = train(config, tmp_path / "latest")
+    best = runs.load_controller(tmp_path / "latest")
+    m = runs.read_metrics(tmp_path / "latest")
+    assert best["generation"] == 4 and best["fitness"] == m["best"][-1]
+    np.testing.assert_array_equal(best["genome"], result.best_genome)
+    last = runs.load_checked(runs.checkpoint_path(tmp_path / "latest", 4), "checkpoint")
+    np.testing.assert_array_equal(last["kept_genome"], best["genome"])
+
+
 def test_resume_after_an_interruption_is_bit_identical(reference, tmp_path):
     run, result = reference
     target = tmp_path / "interrupted"

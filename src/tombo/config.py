@@ -36,6 +36,11 @@ DEFAULTS: dict[str, Any] = {
         "evaluations": 1,  # flights per individual and generation (seed: 1)
         "aggregate": "mean",  # mean | quantile: how an individual's flights make one fitness
         "quantile": 0.25,  # the quantile of aggregate = "quantile" (a low one: robust)
+        # best.npz: "best", the fittest genome of all generations (seed: the GA's best); or
+        # "latest", the fittest of the latest generation: where every generation flies other
+        # conditions (wind draws, a curriculum), fitness of different generations cannot be
+        # compared, and the best of all is the one that met the easiest ones
+        "keep": "best",
     },
     "start": {  # each flight's start, drawn per generation (seed: the same start every time)
         "altitude_jitter": 0.0,  # [m] altitude uniform in start_altitude +- this
@@ -105,12 +110,13 @@ PRESETS: dict[str, dict[str, Any]] = {
     # paper", has the experiments behind each value)
     "robust": {
         "optimizer": "cmaes",  # report §6: CMA-ES beat the seed's GA at equal evaluations
-        "generations": 120,
+        "generations": 100,
         "population": 24,  # ~ pycma's default for ~450 genes (4 + 3 ln n = 22)
-        # still air first: CMA-ES learns to hover in ~40 generations; then the wind ramps in
-        "curriculum": {"wind_from": 40, "ramp_generations": 50},
-        # 5 s episodes teach 5 s flights (a 5 s-trained controller fell after ~30 s): 15 s
-        "episode": {"seconds": 15.0, "evaluations": 2, "aggregate": "mean"},
+        # still air first: CMA-ES learned to hover in ~35 generations; then the wind ramps in
+        "curriculum": {"wind_from": 35, "ramp_generations": 35},
+        # 5 s episodes teach 5 s flights (a 5 s-trained controller fell after ~30 s): 15 s;
+        # the kept controller is the latest generation's best (trained in the full wind)
+        "episode": {"seconds": 15.0, "evaluations": 2, "aggregate": "mean", "keep": "latest"},
         "start": {"altitude_jitter": 1.0, "tilt": 0.3, "yaw": 3.14159, "speed": 0.5,
                   "rate": 1.0},
         # the altitude error input (velocity set) took 15 s still-air training from 50,000 to
@@ -128,6 +134,7 @@ CHOICES = {
     "backend": ("local", "ray"),
     "episode.after_touch": ("hold", "simulate"),
     "episode.aggregate": ("mean", "quantile"),
+    "episode.keep": ("best", "latest"),
     "network.observations": ("seed", "velocity", "station"),
     "air.mode": ("uniform", "random"),
     "air.law": ("drag", "pressure"),

@@ -178,8 +178,14 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
             rows.append(_metrics_row(g + 1, fitness, result, plan,
                                      time.perf_counter() - wall0))
             previous_best = best_fitness
-            best_genome, best_fitness = opt.best(state)
-            if best_fitness > previous_best:  # before the checkpoint: a resume rewrites it
+            if config["episode"]["keep"] == "latest":  # fitness of this generation's flights
+                i = int(np.argmax(np.where(np.isfinite(fitness), fitness, -np.inf)))
+                best_genome, best_fitness = np.array(genomes[i]), float(fitness[i])
+                improved = np.isfinite(best_fitness)
+            else:
+                best_genome, best_fitness = opt.best(state)
+                improved = best_fitness > previous_best
+            if improved:  # before the checkpoint: a resume rewrites it
                 runs.save_controller(run / "best.npz", best_genome, text, fitness=best_fitness,
                                      generation=g + 1)
             metrics = np.array(rows)
@@ -188,6 +194,8 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
                 "generation": np.array(g + 1),
                 "config_toml": np.array(text),
                 "metrics": metrics,
+                "kept_genome": np.array(best_genome),  # what best.npz holds after it
+                "kept_fitness": np.array(best_fitness),
                 **runs.optimizer_arrays(opt, state),
             })
             runs.write_metrics(run, metrics)

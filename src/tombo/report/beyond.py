@@ -37,6 +37,9 @@ TEST_GUST_SECONDS = 2.0  # [s]
 TARGET_RMSE_M = 0.3
 TARGET_TRAIN_S = 15 * 60.0
 TEST_SEED_STILL, TEST_SEED_WIND = 2000, 3000  # + training seed: seeds training never used
+# the ablation's budget: generations of each run, against the robust preset's own controller
+# after as many generations (training seed 0): the same budget, one knob removed
+ABLATION_GENERATIONS = 70
 
 # the robust preset with one knob removed (config overrides)
 ABLATION = {
@@ -73,28 +76,38 @@ def run(rep, quick: bool) -> dict:
     winds = test_winds(seconds)
     seeds = rep.seeds[:2] if quick else SEEDS
 
-    def one(label: str, preset: str, seed: int, overrides: dict) -> Tested:
-        config = rep.beyond_config(preset, seed, overrides)
-        path = rep.trained(f"{label}-seed{seed}", config)
-        wall = float(runs.read_metrics(path)["wall_s"][-1])
+    def tested(label: str, seed: int, run: Path, controller: Path, wall: float) -> Tested:
         tests = {}
         for k, (name, wind) in enumerate(winds.items()):
             traj = rep.out / "flights" / f"{label}-{k}-seed{seed}.npz"
             test_seed = (TEST_SEED_STILL if k == 0 else TEST_SEED_WIND) + seed
-            tests[name] = evaluate_controller(path, duration=seconds, drag="random",
+            tests[name] = evaluate_controller(controller, duration=seconds, drag="random",
                                               seed=test_seed, wind=wind, threads=rep.threads,
                                               trajectory=str(traj), frame_dt=0.02)
-        return Tested(label, seed, path, wall, tests)
+        return Tested(label, seed, run, wall, tests)
+
+    def one(label: str, preset: str, seed: int, overrides: dict) -> Tested:
+        config = rep.beyond_config(preset, seed, overrides)
+        path = rep.trained(f"{label}-seed{seed}", config)
+        wall = float(runs.read_metrics(path)["wall_s"][-1])
+        return tested(label, seed, path, path / "best.npz", wall)
 
     out = {"seconds": seconds, "winds": {k: dataclasses.asdict(w) for k, w in winds.items()}}
     for preset in ("robust", "station"):
         rep.log(f"  {preset}: {len(seeds)} training seeds")
         out[preset] = [one(preset, preset, s, {}) for s in seeds]
     out["ablation"] = {}
+    gens = 2 if quick else ABLATION_GENERATIONS
+    base = out["robust"][0]
+    at = min(gens, len(runs.read_metrics(base.run)["generation"]))
+    wall = float(runs.read_metrics(base.run)["wall_s"][at - 1])
+    out["ablation_base"] = tested(f"ablation-base-g{at}", base.seed, base.run,
+                                  rep.controller_at(base.run, at), wall)
+    out["ablation_generations"] = at
     for name, overrides in ABLATION.items():
         slug = "ablation-" + "".join(c if c.isalnum() else "-" for c in name.split(" (")[0])
         rep.log(f"  ablation: {name}")
-        out["ablation"][name] = one(slug, "robust", seeds[0], overrides)
+        out["ablation"][name] = one(slug, "robust", seeds[0], {**overrides, "generations": at})
     return out
 
 
@@ -144,10 +157,13 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
                      f"<= {TARGET_TRAIN_S:.0f} s): {met}.")
         lines += ["", f"![{preset} training]({_rel(figs[preset + '_fitness'], out)})",
                   "", f"![{preset} in wind]({_rel(figs[preset + '_path'], out)})", ""]
+    at = results["ablation_generations"]
     lines += ["### Ablation: the robust preset with one knob removed (training seed 0)", "",
+              f"Each row trains {at} generations (the robust preset's own row is its run's "
+              f"controller after {at} generations): the same budget, one knob removed.", "",
               "| removed | training wall [s] | still air: airtime [s] / RMS [m] | wind: airtime "
               "[s] / RMS [m] |", "| --- | --- | --- | --- |"]
-    base = results["robust"][0]
+    base = results["ablation_base"]
     for name, t in [("nothing (the robust preset)", base), *results["ablation"].items()]:
         s, w = t.tests["still air"], t.tests["wind"]
         lines.append(f"| {name} | {t.train_wall_s:.0f} | {s['airtime_s']:.1f} / "
@@ -183,7 +199,9 @@ def summary(results: dict) -> dict:
 
     return {"seconds": results["seconds"],
             **{p: [flat(t) for t in results[p]] for p in ("robust", "station")},
-            "ablation": {k: flat(t) for k, t in results["ablation"].items()}}
+            "ablation": {k: flat(t) for k, t in results["ablation"].items()},
+            "ablation_base": flat(results["ablation_base"]),
+            "ablation_generations": results["ablation_generations"]}
 
 
 def _rel(path: Path, out: Path) -> str:

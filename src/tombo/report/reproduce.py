@@ -159,9 +159,11 @@ class Reproduction:
             return path
         config = cfg.load(path=run / "config.toml")
         arrays = runs.load_checked(runs.checkpoint_path(run, generation), "checkpoint")
-        opt = cfg.optimizer(config, cfg.network_spec(config).size)
-        state = runs.optimizer_state(opt, arrays)
-        genome, fitness = opt.best(state)
+        if "kept_genome" in arrays:  # what best.npz held then (episode.keep)
+            genome, fitness = arrays["kept_genome"], float(arrays["kept_fitness"])
+        else:
+            opt = cfg.optimizer(config, cfg.network_spec(config).size)
+            genome, fitness = opt.best(runs.optimizer_state(opt, arrays))
         runs.save_controller(path, genome, cfg.dumps(config), fitness=fitness,
                              generation=generation)
         return path
