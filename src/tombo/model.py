@@ -115,6 +115,10 @@ def build_spec(config: ModelConfig | None = None, **overrides) -> mujoco.MjSpec:
     # itself (the stage costs ~4 % of a step); a force-producing actuator keeps it on
     if command_only(model):
         spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
+    # no sensors: the sensor stage (which still asks every plugin) is skipped; a model with
+    # sensors keeps it
+    if not model.nsensor:
+        spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
     return spec
 
 
