@@ -141,6 +141,22 @@ def test_keep_latest_holds_the_latest_generations_best(tmp_path):
     np.testing.assert_array_equal(last["kept_genome"], best["genome"])
 
 
+def test_keep_mean_holds_cmaes_mean(tmp_path):
+    from tombo.optimizers.cmaes import CMAES
+
+    config = _config(**{"episode.keep": "mean", "optimizer": "cmaes"})
+    train(config, tmp_path / "mean")
+    best = runs.load_controller(tmp_path / "mean")
+    last = runs.load_checked(runs.checkpoint_path(tmp_path / "mean", 4), "checkpoint")
+    np.testing.assert_array_equal(best["genome"], last["opt__mean"])  # pycma's own mean
+    assert best["generation"] == 4
+    state = runs.optimizer_state(CMAES(len(best["genome"]), population=6), last)
+    np.testing.assert_array_equal(CMAES(len(best["genome"]), population=6).center(state),
+                                  best["genome"])
+    with pytest.raises(cfg.ConfigError, match="needs optimizer 'cmaes'"):
+        _config(**{"episode.keep": "mean"})
+
+
 def test_resume_after_an_interruption_is_bit_identical(reference, tmp_path):
     run, result = reference
     target = tmp_path / "interrupted"

@@ -36,10 +36,12 @@ DEFAULTS: dict[str, Any] = {
         "evaluations": 1,  # flights per individual and generation (seed: 1)
         "aggregate": "mean",  # mean | quantile: how an individual's flights make one fitness
         "quantile": 0.25,  # the quantile of aggregate = "quantile" (a low one: robust)
-        # best.npz: "best", the fittest genome of all generations (seed: the GA's best); or
-        # "latest", the fittest of the latest generation: where every generation flies other
-        # conditions (wind draws, a curriculum), fitness of different generations cannot be
-        # compared, and the best of all is the one that met the easiest ones
+        # best.npz: "best", the fittest genome of all generations (seed: the GA's best);
+        # "latest", the fittest of the latest generation; "mean", CMA-ES's mean after the
+        # latest generation. Where every generation flies other conditions (wind draws, a
+        # curriculum), fitness of different generations cannot be compared (the best of all is
+        # the one that met the easiest ones), and one generation's best is picked by two noisy
+        # flights: the mean is the sturdier estimate
         "keep": "best",
     },
     "start": {  # each flight's start, drawn per generation (seed: the same start every time)
@@ -134,7 +136,7 @@ CHOICES = {
     "backend": ("local", "ray"),
     "episode.after_touch": ("hold", "simulate"),
     "episode.aggregate": ("mean", "quantile"),
-    "episode.keep": ("best", "latest"),
+    "episode.keep": ("best", "latest", "mean"),
     "network.observations": ("seed", "velocity", "station"),
     "air.mode": ("uniform", "random"),
     "air.law": ("drag", "pressure"),
@@ -270,6 +272,9 @@ def validate(config: dict[str, Any]) -> None:
         raise ConfigError("config key 'episode.seconds' must be > 0")
     if config["episode"]["evaluations"] < 1:
         raise ConfigError("config key 'episode.evaluations' must be >= 1")
+    if config["episode"]["keep"] == "mean" and config["optimizer"] != "cmaes":
+        raise ConfigError("config key 'episode.keep' = 'mean' needs optimizer 'cmaes' (the GA "
+                          "has no mean); use 'best' or 'latest'")
     if not 0.0 <= config["episode"]["quantile"] <= 1.0:
         raise ConfigError("config key 'episode.quantile' must be in [0, 1]")
     for key, value in config["start"].items():

@@ -178,10 +178,16 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
             rows.append(_metrics_row(g + 1, fitness, result, plan,
                                      time.perf_counter() - wall0))
             previous_best = best_fitness
-            if config["episode"]["keep"] == "latest":  # fitness of this generation's flights
+            keep = config["episode"]["keep"]
+            if keep == "latest":  # fitness of this generation's flights
                 i = int(np.argmax(np.where(np.isfinite(fitness), fitness, -np.inf)))
                 best_genome, best_fitness = np.array(genomes[i]), float(fitness[i])
                 improved = np.isfinite(best_fitness)
+            elif keep == "mean":  # CMA-ES's mean; its "fitness": the generation's mean
+                ok = np.isfinite(fitness)
+                best_genome = opt.center(state)
+                best_fitness = float(fitness[ok].mean()) if ok.any() else -np.inf
+                improved = True
             else:
                 best_genome, best_fitness = opt.best(state)
                 improved = best_fitness > previous_best

@@ -125,6 +125,11 @@ class CMAES:
     def best(self, state: CMAESState) -> tuple[np.ndarray, float]:
         return state.best_genome, state.best_fitness
 
+    def center(self, state: CMAESState) -> np.ndarray:
+        """The search distribution's mean: its estimate of the best genome, not itself flown
+        (where fitness is noisy, sturdier than the best sample)."""
+        return np.array(self._synced(state).es.mean)
+
     def state_to_arrays(self, state: CMAESState) -> dict[str, np.ndarray]:
         es = self._synced(state).es
         return {**base.header(self, self.params), "seed": np.array(state.seed),
