@@ -50,6 +50,31 @@ ABLATION = {
 }
 
 
+def lift_reserve() -> dict:
+    """What the dragonfly can climb and sink (``bench/lift_margin.py`` prints the same): from
+    100 m in still air, constant commands on every wing; the vertical speed between 0.5 and 1 s
+    and the uprightness at 1 s at the top strokes (40 Hz, 1.2 rad) for several twists, and the
+    sink speed without strokes after 3 - 4 s."""
+    from tombo import sim, wings
+    from tombo.model import build_model
+
+    model = build_model(start_altitude=100.0)
+    top = float(wings.command_ranges(model)[0, 0, 1])
+    climbs = []
+    for twist in (1.0, 1.2, 1.35, 1.5):
+        r = sim.evaluate(wings.constant(model, top, 1.2, twist), 1.0, model=model,
+                         population=1)
+        z = r.altitude[0]
+        climbs.append({"twist": twist, "climb_m_s": float((z[99] - z[49]) / 0.5),
+                       "up_dot": float(r.up_dot[0, 99])})
+    r = sim.evaluate(wings.constant(model, 0.0, 0.0, 0.0), 4.0, model=model, population=1)
+    sink = float(-(r.altitude[0, 399] - r.altitude[0, 299]))
+    trim = sim.evaluate(wings.constant(model, 35.0, 1.05, 1.2), 1.0, model=model,
+                        population=1).altitude[0]
+    return {"frequency": top, "climb": climbs, "sink_m_s": sink,
+            "trim_climb_m_s": float((trim[99] - trim[49]) / 0.5)}
+
+
 def test_winds(seconds: float) -> dict[str, WindConfig]:
     gust_at = min(TEST_GUST_AT, seconds / 2)
     return {
@@ -92,7 +117,8 @@ def run(rep, quick: bool) -> dict:
         wall = float(runs.read_metrics(path)["wall_s"][-1])
         return tested(label, seed, path, path / "best.npz", wall)
 
-    out = {"seconds": seconds, "winds": {k: dataclasses.asdict(w) for k, w in winds.items()}}
+    out = {"seconds": seconds, "winds": {k: dataclasses.asdict(w) for k, w in winds.items()},
+           "reserve": lift_reserve()}
     for preset in ("robust", "station"):
         rep.log(f"  {preset}: {len(seeds)} training seeds")
         out[preset] = [one(preset, preset, s, {}) for s in seeds]
@@ -123,9 +149,10 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
              "Two presets go beyond it (`tombo train --preset robust`, `--preset station`): "
              "training under variation (each individual flies several flights per generation "
              "from random starts, in random steady winds, gusts and moderate turbulence, scored "
-             "by the mean), extended observations (velocities and body rates; station keeping "
-             "adds the way back to the point), a trim for the outputs (a zero network commands "
-             "35 Hz, 1.05 rad, 1.2 rad twist: close to hover) and CMA-ES. Every controller is "
+             "by the mean), extended observations (the altitude error, velocities and body rates; "
+             "station keeping adds the way back to the point), a trim for the outputs (a zero "
+             "network commands 35 Hz, 1.05 rad, 1.2 rad twist, near the top of the strokes) "
+             "and CMA-ES. Every controller is "
              f"tested for up to {seconds:g} s in random drag, in still air and in wind "
              f"({TEST_WIND:g} m/s towards -x, a direction outside the training range of -135 "
              f"to 135 degrees, moderate Dryden turbulence and a {TEST_GUST:g} m/s 1 - cosine "
@@ -158,6 +185,7 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
         lines += ["", f"![{preset} training]({_rel(figs[preset + '_fitness'], out)})",
                   "", f"![{preset} in wind]({_rel(figs[preset + '_path'], out)})", ""]
     at = results["ablation_generations"]
+    lines += _reserve_lines(results)
     lines += ["### Ablation: the robust preset with one knob removed (training seed 0)", "",
               f"Each row trains {at} generations (the robust preset's own row is its run's "
               f"controller after {at} generations): the same budget, one knob removed.", "",
@@ -171,6 +199,33 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
                      f"{w['altitude_rmse_m']:.3f} |")
     lines.append("")
     return lines
+
+
+def _reserve_lines(results: dict) -> list[str]:
+    r = results["reserve"]
+    best = max(r["climb"], key=lambda c: c["climb_m_s"])
+    sigma_w = WindConfig(turbulence="moderate").dryden()[0][2]
+    flights = [*results["robust"], *results["station"], *results["ablation"].values()]
+    longest = max(t.tests["wind"]["airtime_s"] for t in flights)
+    rows = ", ".join(f"twist {c['twist']:g} rad: {c['climb_m_s']:+.2f} m/s (up . z "
+                     f"{c['up_dot']:.2f})" for c in r["climb"])
+    text = (
+        f"Measured in the same run (`bench/lift_margin.py` prints it too): at the top of the "
+        f"strokes ({r['frequency']:g} Hz, 1.2 rad, every wing) the dragonfly climbs at {rows} "
+        f"between 0.5 and 1 s; the best, {best['climb_m_s']:+.2f} m/s, comes with the body "
+        f"tilting (up . z {best['up_dot']:.2f}). Without strokes it sinks at "
+        f"{r['sink_m_s']:.2f} m/s; the trim sinks at {-r['trim_climb_m_s']:.2f} m/s. Its wings "
+        "make only drag (the seed's Eq. 1, no lift), and full strokes barely carry its weight "
+        f"(2.81 g). Moderate Dryden turbulence has a vertical intensity of {sigma_w:.2f} m/s "
+        "with a time constant of about 5 s at 2 m/s: every downdraft faster than the best climb "
+        "carries the dragonfly down with it, and a controller can only choose how to fall. "
+        f"That is why every wind flight of this experiment ended within {longest:.0f} s, "
+        "whatever the training. In still air the same margin shows as altitude error: a "
+        "controller that sank below 10 m in its first seconds has almost nothing to climb back "
+        "with, so the flights that last hover low (their RMS error is mostly that offset). The "
+        "lever is the flyer (more lift: wing area, stroke range), not the training; this "
+        "experiment keeps the seed's dragonfly.")
+    return ["### Why: the dragonfly has no lift to spare", "", text, ""]
 
 
 def figures(results: dict, fig: Path) -> dict:
@@ -197,7 +252,7 @@ def summary(results: dict) -> dict:
                 "tests": {k: {key: v for key, v in r.items() if key != "per_episode"}
                           for k, r in t.tests.items()}}
 
-    return {"seconds": results["seconds"],
+    return {"seconds": results["seconds"], "reserve": results["reserve"],
             **{p: [flat(t) for t in results[p]] for p in ("robust", "station")},
             "ablation": {k: flat(t) for k, t in results["ablation"].items()},
             "ablation_base": flat(results["ablation_base"]),
