@@ -181,8 +181,9 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
             keep = config["episode"]["keep"]
             if keep == "latest":  # fitness of this generation's flights
                 i = int(np.argmax(np.where(np.isfinite(fitness), fitness, -np.inf)))
-                best_genome, best_fitness = np.array(genomes[i]), float(fitness[i])
-                improved = np.isfinite(best_fitness)
+                improved = bool(np.isfinite(fitness[i]))
+                if improved:  # (a generation that all failed keeps the previous one)
+                    best_genome, best_fitness = np.array(genomes[i]), float(fitness[i])
             elif keep == "mean":  # CMA-ES's mean; its "fitness": the generation's mean
                 ok = np.isfinite(fitness)
                 best_genome = opt.center(state)
