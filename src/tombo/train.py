@@ -101,7 +101,6 @@ def episode(evaluator, controller, config: dict, seed: int,
     """One evaluation episode under the config's episode and wind settings (and, when given,
     each flight's own start and wind: ``tombo.variation``)."""
     ep = config["episode"]
-    options = {}
     if conditions is not None:
         options = {"seeds": conditions.seeds, "start": conditions.start,
                    "wind_draws": conditions.wind_draws}

@@ -22,9 +22,8 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-import numpy as np
-
 from tombo import runs
+from tombo.report.text import _rel
 from tombo.testflight import evaluate_controller
 from tombo.wind import Gust, WindConfig
 
@@ -257,11 +256,3 @@ def summary(results: dict) -> dict:
             "ablation": {k: flat(t) for k, t in results["ablation"].items()},
             "ablation_base": flat(results["ablation_base"]),
             "ablation_generations": results["ablation_generations"]}
-
-
-def _rel(path: Path, out: Path) -> str:
-    return str(Path(path).relative_to(out))
-
-
-def median_of(values) -> float:
-    return float(np.median(np.asarray(values, float)))

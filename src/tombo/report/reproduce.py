@@ -145,11 +145,7 @@ class Reproduction:
         """A beyond-the-paper preset's config (quick: tiny budgets)."""
         flat = {"seed": seed, "threads": self.threads or 0, **overrides}
         if self.quick:
-            flat.update({"generations": 2, "population": 6, "episode.seconds": 0.5,
-                         "episode.evaluations": min(2, cfg.load(preset=preset)["episode"][
-                             "evaluations"])})
-            if "episode.evaluations" in overrides:
-                flat["episode.evaluations"] = overrides["episode.evaluations"]
+            flat = {"generations": 2, "population": 6, "episode.seconds": 0.5, **flat}
         return cfg.load(preset=preset, overrides=flat)
 
     def controller_at(self, run: Path, generation: int) -> Path:
