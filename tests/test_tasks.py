@@ -46,6 +46,22 @@ def test_station_adds_the_horizontal_distance_in_the_same_shape():
     assert task.target == (1.0, 2.0, 10.0)
 
 
+def test_tolerance_is_where_the_altitude_term_halves():
+    # 0.3 m off with tolerance 0.3 m: half; 0.6 m off: 1 / (2^2 + 1); the seed's 1 m by default
+    r = _result([[10.0, 10.3, 9.4]], [[0.0, 0.0, 0.0]])
+    sharp = tasks.make("hover", tolerance=0.3).terms(r)["altitude"]
+    np.testing.assert_allclose(sharp, [225 * (1 + 1 / 2 + 1 / 5)])
+    seed = tasks.make("hover").terms(r)["altitude"]
+    np.testing.assert_allclose(seed, [225 * (1 + 1 / 1.09 + 1 / 1.36)])
+    horizontal = [[[0.0, 0.0], [0.3, 0.0], [0.0, 0.6]]]
+    station = tasks.make("station", tolerance=0.3).terms(_result([[10.0] * 3], [[0.0] * 3],
+                                                               horizontal=horizontal))
+    np.testing.assert_allclose(station["position"], [225 * (1 + 1 / 2 + 1 / 5)])
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="tolerance must be a positive number"):
+            tasks.make("hover", tolerance=bad)
+
+
 def test_failed_individuals_score_the_worst():
     r = _result([[10.0, 10.0], [3.0, np.nan]], [[1, 1], [1, np.nan]], failed=[False, True])
     f = tasks.make("hover").fitness(r)

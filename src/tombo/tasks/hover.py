@@ -1,15 +1,17 @@
 """Hold the target altitude upright: the seed's fitness (§4.2, Eq. 2).
 
-    value = sum over control steps i of ( w1 / (dis_i^2 + 1) + w2 * YDot_i )
+    value = sum over control steps i of ( w1 / ((dis_i / tol)^2 + 1) + w2 * YDot_i )
 
 with dis_i the altitude minus the target altitude and YDot_i the dot product of the body's up
-axis and world up, both after control step i. ``w1 / (dis^2 + 1)`` is dm_control's
-``tolerance(..., sigmoid='long_tail')`` shape: 1 at the target, half at 1 m off.
+axis and world up, both after control step i. ``w1 / ((dis / tol)^2 + 1)`` is dm_control's
+``tolerance(..., sigmoid='long_tail')`` shape: 1 at the target, half at ``tol`` off. The seed's
+Eq. 2 is ``tol`` = 1 m (the default); a smaller one (beyond the seed) rewards precision more
+sharply while keeping the long tail's pull from far away.
 
 ==========  =====================================================  =============
 term        per control step                                       weight
 ==========  =====================================================  =============
-altitude    1 / (dis_i^2 + 1)                                      w1 = 225
+altitude    1 / ((dis_i / tol)^2 + 1)                              w1 = 225, tol = 1 m
 upright     YDot_i = body up . world up                            w2 = 2
 ==========  =====================================================  =============
 
@@ -26,6 +28,7 @@ import numpy as np
 TARGET_ALTITUDE = 10.0  # seed §4.1: target altitude 10 m
 W1 = 225.0  # seed §4.2: w1 = 225
 W2 = 2.0  # seed §4.2: w2 = 2
+TOLERANCE = 1.0  # seed §4.2: Eq. 2's 1 / (dis^2 + 1), half at 1 m off
 
 
 @dataclasses.dataclass(frozen=True)
@@ -34,11 +37,13 @@ class HoverTask:
     target_altitude: float = TARGET_ALTITUDE
     w1: float = W1
     w2: float = W2
+    tolerance: float = TOLERANCE
 
     def __post_init__(self):
         for key in ("target_altitude", "w1", "w2"):
             if not np.isfinite(getattr(self, key)):
                 raise ValueError(f"task {key} must be a finite number")
+        check_tolerance(self.tolerance)
 
     @property
     def target(self) -> tuple[float, float, float]:
@@ -47,7 +52,7 @@ class HoverTask:
 
     def terms(self, result) -> dict[str, np.ndarray]:
         """Each weighted term, summed over the episode's control steps, (P,) each."""
-        dis = result.altitude - self.target_altitude
+        dis = (result.altitude - self.target_altitude) / self.tolerance
         return {
             "altitude": self.w1 * np.sum(1.0 / (dis * dis + 1.0), axis=1),
             "upright": self.w2 * np.sum(result.up_dot, axis=1),
@@ -60,6 +65,11 @@ class HoverTask:
     def metrics(self, result) -> dict[str, np.ndarray]:
         """Per-individual figures for reports: airtime, altitude error, uprightness."""
         return flight_metrics(result, self.target_altitude)
+
+
+def check_tolerance(tolerance: float) -> None:
+    if not (np.isfinite(tolerance) and tolerance > 0):
+        raise ValueError(f"task tolerance must be a positive number of metres, got {tolerance!r}")
 
 
 def flight_metrics(result, target_altitude: float,

@@ -1,18 +1,19 @@
 """Station keeping: hold a point in 3D, upright, against the wind (beyond the seed).
 
     value = sum over control steps i of
-            ( w1 / (dz_i^2 + 1) + w3 / (dh_i^2 + 1) + w2 * YDot_i )
+            ( w1 / ((dz_i / tol)^2 + 1) + w3 / ((dh_i / tol)^2 + 1) + w2 * YDot_i )
 
 with dz_i the altitude minus the target altitude, dh_i the horizontal distance from the target
 point (target_x, target_y) and YDot_i = body up . world up, all after control step i: the
-seed's Eq. 2 with a horizontal term of the same long-tailed shape (1 at the point, half at 1 m
-off). A dragonfly that drifts with the wind keeps the altitude term but loses the horizontal one.
+seed's Eq. 2 with a horizontal term of the same long-tailed shape (1 at the point, half at
+``tol`` off; the seed's 1 m by default, as in ``tombo.tasks.hover``). A dragonfly that drifts
+with the wind keeps the altitude term but loses the horizontal one.
 
 ==========  =====================================================  ==================
 term        per control step                                       weight
 ==========  =====================================================  ==================
-altitude    1 / (dz_i^2 + 1)                                       w1 = 225 (seed's)
-position    1 / (dh_i^2 + 1)                                       w3 = 225
+altitude    1 / ((dz_i / tol)^2 + 1)                               w1 = 225 (seed's)
+position    1 / ((dh_i / tol)^2 + 1)                               w3 = 225
 upright     YDot_i                                                 w2 = 2 (seed's)
 ==========  =====================================================  ==================
 
@@ -26,7 +27,7 @@ import dataclasses
 
 import numpy as np
 
-from tombo.tasks.hover import TARGET_ALTITUDE, W1, W2, flight_metrics
+from tombo.tasks.hover import TARGET_ALTITUDE, TOLERANCE, W1, W2, check_tolerance, flight_metrics
 
 W3 = 225.0  # the horizontal term weighs as the altitude term (w1)
 
@@ -40,11 +41,13 @@ class StationTask:
     w1: float = W1
     w2: float = W2
     w3: float = W3
+    tolerance: float = TOLERANCE
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
             if not np.isfinite(getattr(self, f.name)):
                 raise ValueError(f"task {f.name} must be a finite number")
+        check_tolerance(self.tolerance)
 
     @property
     def target(self) -> tuple[float, float, float]:
@@ -52,8 +55,9 @@ class StationTask:
 
     def terms(self, result) -> dict[str, np.ndarray]:
         """Each weighted term, summed over the episode's control steps, (P,) each."""
-        dz = result.altitude - self.target_altitude
+        dz = (result.altitude - self.target_altitude) / self.tolerance
         dh2 = ((result.horizontal - np.array([self.target_x, self.target_y])) ** 2).sum(axis=2)
+        dh2 /= self.tolerance**2
         return {
             "altitude": self.w1 * np.sum(1.0 / (dz * dz + 1.0), axis=1),
             "position": self.w3 * np.sum(1.0 / (dh2 + 1.0), axis=1),
