@@ -23,8 +23,10 @@ DOFS = np.array([6, 8, 10, 12])
 
 
 def test_sizes_and_names():
-    assert observations.SETS == {"seed": 9, "velocity": 16, "station": 18}
+    assert observations.SETS == {"seed": 9, "velocity": 16, "station": 18, "airspeed": 16}
     assert len(observations.NAMES) == 18
+    for name, n in observations.SETS.items():
+        assert len(observations.names(name)) == n
     with pytest.raises(ValueError, match="seed, velocity, station"):
         observations.size("everything")
 
@@ -52,3 +54,99 @@ def test_station_points_to_the_target_from_the_body():
     obs2 = observations.observe("station", qpos2, qvel2, DOFS,
                                 target=(*(rot @ [4.0, 2.0]), 10.0))[0]
     np.testing.assert_allclose(obs2[16:], obs[16:], atol=1e-12)
+
+
+class _Recorder:
+    """Constant strokes on every wing; keeps what it was shown."""
+
+    observations = "velocity"
+
+    def __init__(self, velocity_filter):
+        self.velocity_filter = velocity_filter
+        self.seen = []
+
+    def __call__(self, obs):
+        self.seen.append(obs.copy())
+        return np.broadcast_to([30.0, 0.9, 1.2], (obs.shape[0], 4, 3))
+
+
+def test_velocity_filter_is_a_first_order_low_pass_of_the_sampled_velocities():
+    from tombo import sim
+    from tombo.model import build_model
+
+    model = build_model()
+    ev = sim.Evaluator(model, 2, threads=1)
+    raw, filtered = _Recorder(0.0), _Recorder(0.05)
+    for controller in (raw, filtered):  # the same flights: the commands ignore the inputs
+        ev.run(controller, 0.5, seed=3)
+    raw_obs, filtered_obs = np.array(raw.seen), np.array(filtered.seen)  # (steps, P, 16)
+    np.testing.assert_array_equal(filtered_obs[:, :, :10], raw_obs[:, :, :10])
+    # v_f(k) = v_f(k-1) + a (v(k) - v_f(k-1)), v_f(0) = v(0), a = dt / (tau + dt), on the
+    # climb rate and the body rates (the horizontal inputs are the filtered world velocity
+    # turned into the heading frame of the moment, not a filter of the turned values)
+    a = 0.01 / (0.05 + 0.01)
+    cols = [10, 13, 14, 15]
+    expected = raw_obs[:, :, cols].copy()
+    for k in range(1, len(expected)):
+        expected[k] = expected[k - 1] + a * (raw_obs[k][:, cols] - expected[k - 1])
+    np.testing.assert_allclose(filtered_obs[:, :, cols], expected, rtol=1e-9, atol=1e-12)
+    # the strokes shake the sampled climb rate; the filter keeps its slow part
+    assert filtered_obs[20:, :, 10].std() < 0.5 * raw_obs[20:, :, 10].std()
+
+
+def test_velocity_filter_needs_velocity_inputs():
+    from tombo.controllers.ann import NetworkSpec
+
+    with pytest.raises(ValueError, match="seed's nine observations lack"):
+        NetworkSpec(observations="seed", velocity_filter=0.05)
+    with pytest.raises(ValueError, match="velocity_filter must be >= 0"):
+        NetworkSpec(observations="velocity", velocity_filter=-1.0)
+
+
+def test_airspeed_set_sees_the_velocity_through_the_air():
+    # nose along world +y, flying along +y at 2 m/s in a wind of 0.5 m/s towards +y and 1 m/s
+    # towards +x: through the air it moves 1.5 m/s forward and 1 m/s to the right
+    qpos, qvel = _state(yaw=np.pi / 2, pos=(0.0, 0.0, 10.7), vel=(0.0, 2.0, 0.5),
+                        rates=(0.1, -0.2, 3.0))
+    wind = np.array([[1.0, 0.5, 0.3]])
+    air = observations.observe("airspeed", qpos, qvel, DOFS, wind=wind)[0]
+    ground = observations.observe("velocity", qpos, qvel, DOFS, wind=wind)[0]
+    np.testing.assert_allclose(air[11:13], [1.5, 1.0], atol=1e-12)
+    np.testing.assert_array_equal(np.delete(air, [11, 12]), np.delete(ground, [11, 12]))
+    np.testing.assert_allclose(ground[11:13], [2.0, 0.0], atol=1e-12)  # (ignores the wind)
+    still = observations.observe("airspeed", qpos, qvel, DOFS)[0]
+    np.testing.assert_array_equal(still, ground)
+
+
+@pytest.mark.parametrize("obs_set, same", [("airspeed", True), ("velocity", False)])
+def test_a_steady_wind_only_carries_an_airspeed_controller_along(obs_set, same):
+    """Galilean invariance of the drag law: in a steady wind W, from a start moving at W, a
+    controller that sees its airspeed flies the still-air flight carried along at W; one that
+    sees its ground speed flies another flight."""
+    from tombo import sim, wings
+    from tombo.controllers.ann import MLP, NetworkSpec
+    from tombo.model import build_model
+    from tombo.wind import WindConfig
+
+    model = build_model()
+    spec = NetworkSpec(observations=obs_set, hidden=6, trim=(30.0, 0.9, 1.2))
+    genomes = np.random.default_rng(1).normal(0.0, 0.3, (1, spec.size))
+    net = MLP.from_genomes(genomes, spec, wings.command_ranges(model))
+    ev = sim.Evaluator(model, 1, threads=1)
+    wind = np.array([1.5, -0.5, 0.0])
+    qpos = model.key("start").qpos[None].copy()
+    runs = {}
+    for name, w in (("still", np.zeros(3)), ("wind", wind)):
+        qvel = np.zeros((1, model.nv))
+        qvel[0, :3] = w
+        runs[name] = ev.run(net, 1.0, seed=4, start=(qpos, qvel),
+                            wind=WindConfig(steady=tuple(w)))
+    still, windy = runs["still"], runs["wind"]
+    t = still.time[:, None]
+    if same:
+        np.testing.assert_allclose(windy.altitude, still.altitude, atol=1e-6)
+        np.testing.assert_allclose(windy.up_dot, still.up_dot, atol=1e-6)
+        np.testing.assert_allclose(windy.horizontal[0], still.horizontal[0] + wind[:2] * t,
+                                   atol=1e-6)
+    else:
+        assert np.abs(windy.altitude - still.altitude).max() > 1e-3

@@ -1,6 +1,7 @@
 """Training: configs, run directories, determinism, resume after kill -9, corrupt files."""
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -53,9 +54,11 @@ def test_saved_config_reads_back_identically(tmp_path):
     ({"ga.selection": "lottery"}, "selection"),
     ({"model.scale": -1.0}, "scale"),
     ({"population": 1}, "'population' must be >= 2"),
+    ({"task.tolerance": 0.0}, "[task]: task tolerance must be a positive number"),
+    ({"network.velocity_filter": 0.05}, "[network]: network velocity_filter filters"),
 ])
 def test_bad_configs_name_the_key(overrides, message):
-    with pytest.raises(cfg.ConfigError, match=message.replace("(", r"\(")):
+    with pytest.raises(cfg.ConfigError, match=re.escape(message)):
         cfg.load(overrides=overrides)
 
 

@@ -30,12 +30,26 @@ metres nor how fast it changes):
 13-15  angular velocity in the body frame (roll, pitch, yaw rates) times ``RATE_SCALE`` s
 =====  =====================================================================================
 
+Set ``airspeed`` (16) is ``velocity`` with inputs 11, 12 the horizontal velocity relative to the
+air (the body's velocity minus the wind, in the heading frame; in still air the two sets are the
+same), as an insect feels the air on its antennae and head hairs. A steady wind then leaves
+what the controller sees unchanged (under the drag law a steady wind only carries the flyer
+along): a controller that sees its ground speed instead fights the drift of a steady wind and
+flies through the air at the wind's speed, which hovering never taught it.
+
 Set ``station`` (18) adds the way back to a point, for station keeping:
 
 =====  =====================================================================================
 16, 17 horizontal offset of the target from the thorax in the heading frame (forward, left),
        clipped to +-``OFFSET_CLIP`` m
 =====  =====================================================================================
+
+With a ``velocity_filter`` time constant tau > 0 (``NetworkSpec``; beyond the seed), inputs
+10-15 read the body's velocities through a first-order low-pass filter of time constant tau,
+updated at every control step (``tombo.sim``: v_f += dt / (tau + dt) (v - v_f), from the start's
+velocities), instead of their values at that instant. Every wing stroke shakes the body: with the
+2 mm wings of the paper presets the sampled vertical velocity swings by 2.2 m/s (standard
+deviation) about a mean climb of tenths of a m/s; a filter of ~2 strokes keeps the mean.
 
 The heading frame turns with the body's yaw only, so these inputs do not depend on which way
 the world's axes point: a wind from a new direction looks like one the controller has met at
@@ -48,13 +62,19 @@ import numpy as np
 
 from tombo import wings
 
-SETS = {"seed": 9, "velocity": 16, "station": 18}
+SETS = {"seed": 9, "velocity": 16, "station": 18, "airspeed": 16}
 NAMES = ("sin_roll", "cos_roll", "sin_pitch", "cos_pitch", "altitude",
          "flap_fore_left", "flap_fore_right", "flap_hind_left", "flap_hind_right",
          "altitude_error", "climb_rate", "forward_speed", "left_speed", "roll_rate",
          "pitch_rate", "yaw_rate", "target_forward", "target_left")
+AIRSPEED_NAMES = (*NAMES[:11], "forward_airspeed", "left_airspeed", *NAMES[13:16])
 RATE_SCALE = 0.1  # s: body rates of ~10 rad/s (a tumble) become ~1
 OFFSET_CLIP = 2.0  # [m]: farther errors look 2 m (the direction still shows the way)
+
+
+def names(name: str) -> tuple[str, ...]:
+    """The names of the inputs of the set ``name``, in order."""
+    return AIRSPEED_NAMES if name == "airspeed" else NAMES[:size(name)]
 
 
 def size(name: str) -> int:
@@ -81,9 +101,13 @@ def heading(qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def observe(name: str, qpos: np.ndarray, qvel: np.ndarray, flap_dofs: np.ndarray,
-            target=(0.0, 0.0, 10.0), up: np.ndarray | None = None) -> np.ndarray:
+            target=(0.0, 0.0, 10.0), up: np.ndarray | None = None,
+            velocity: np.ndarray | None = None, wind: np.ndarray | None = None) -> np.ndarray:
     """The observation set ``name`` (P, size(name)) from the batch's state; ``up`` may pass
-    ``world_up_in_body(qpos)`` when it is at hand."""
+    ``world_up_in_body(qpos)`` when it is at hand; ``velocity`` (P, 6), the free joint's
+    velocities that inputs 10-15 read (default ``qvel[:, :6]``; ``tombo.sim`` passes filtered
+    ones under a ``velocity_filter``); ``wind`` (P, 3), the wind around each body [m/s] (set
+    ``airspeed``; default still air)."""
     n = size(name)
     g = world_up_in_body(qpos) if up is None else up
     obs = np.empty((qpos.shape[0], n))
@@ -97,12 +121,15 @@ def observe(name: str, qpos: np.ndarray, qvel: np.ndarray, flap_dofs: np.ndarray
     if n == 9:
         return obs
     c, s = heading(qpos)
-    vx, vy = qvel[:, 0], qvel[:, 1]  # the free joint's linear velocity is in world coordinates
+    v = qvel[:, :6] if velocity is None else velocity
+    vx, vy = v[:, 0], v[:, 1]  # the free joint's linear velocity is in world coordinates
+    if name == "airspeed" and wind is not None:
+        vx, vy = vx - wind[:, 0], vy - wind[:, 1]
     obs[:, 9] = np.clip(qpos[:, 2] - target[2], -OFFSET_CLIP, OFFSET_CLIP)
-    obs[:, 10] = qvel[:, 2]
+    obs[:, 10] = v[:, 2]
     obs[:, 11] = c * vx + s * vy
     obs[:, 12] = -s * vx + c * vy
-    obs[:, 13:16] = qvel[:, 3:6] * RATE_SCALE  # angular velocity: body coordinates
+    obs[:, 13:16] = v[:, 3:6] * RATE_SCALE  # angular velocity: body coordinates
     if n == 16:
         return obs
     dx, dy = target[0] - qpos[:, 0], target[1] - qpos[:, 1]

@@ -221,7 +221,8 @@ class Evaluator:
         Args:
           controller: observations (P, n) -> commands (P, 4, 3) (frequency Hz, amplitude rad,
             twist rad per wing; clipped to the command ranges). Its ``observations`` attribute
-            names the set it reads (``tombo.observations``; default the seed's nine).
+            names the set it reads (``tombo.observations``; default the seed's nine), its
+            ``velocity_filter`` the time constant of the velocity inputs' filter (default 0).
           seconds: simulated duration.
           seed: derives each individual's seed (random drag points, turbulence).
           seeds: the individuals' 64-bit seeds (P,) instead; a slice of a larger population's
@@ -251,6 +252,7 @@ class Evaluator:
             raise ValueError(f"seeds must be ({P},), got {seeds.shape}")
         obs_set = getattr(controller, "observations", "seed")
         observations.size(obs_set)
+        tau = float(getattr(controller, "velocity_filter", 0.0))
         target = np.asarray(target, dtype=np.float64)
         self.reset(seeds)
         if start is not None:
@@ -277,11 +279,18 @@ class Evaluator:
         warnings0 = self.batch.warning[:, :, 1].copy()  # mjWarningStat: (lastinfo, number)
         active = np.ones(P, dtype=bool) if skip is None else ~np.asarray(skip, dtype=bool)
         up = world_up_in_body(self.qpos)
+        # the velocity inputs' low-pass filter (tombo.observations), from the start's velocities
+        velocity = self.qvel[:, :6].copy() if tau > 0.0 else None
+        alpha = self.control_dt / (tau + self.control_dt)
 
         step = 0
         for k in range(ncontrol):
+            if not field.still:  # the wind of this control interval (the airspeed inputs feel it)
+                self.wind[:] = field.next()
+            if velocity is not None:
+                velocity += alpha * (self.qvel[:, :6] - velocity)
             obs = observations.observe(obs_set, self.qpos, self.qvel, self._flap_dofs, target,
-                                       up=up)
+                                       up=up, velocity=velocity, wind=self.wind)
             commands = np.asarray(controller(obs), dtype=np.float64)
             if commands.shape != (P, 4, 3):
                 raise ValueError(f"controller returned {commands.shape}, expected {(P, 4, 3)}")
@@ -291,8 +300,6 @@ class Evaluator:
                     self._fail(int(i), (k + 1) * self.control_dt, "non-finite wing command "
                                "from the controller", active, failed, failures)
             self.ctrl[:, self._act_ids] = np.clip(commands, self._lo, self._hi).reshape(P, -1)
-            if not field.still:
-                self.wind[:] = field.next()
             self._gate_contacts()
             end = step + self.control_steps
             while step < end:  # to the next control step or trajectory frame

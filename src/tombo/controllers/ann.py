@@ -47,6 +47,9 @@ class NetworkSpec:
     altitude_scale: float = ALTITUDE_SCALE
     observations: str = "seed"  # seed §3.2: the nine inputs; tombo.observations for the others
     trim: tuple[float, float, float] = (0.0, 0.0, 0.0)  # (0, 0, 0): none, the seed's mid-range
+    # beyond the seed: time constant [s] of the low-pass filter on the velocity inputs of the
+    # extended sets (tombo.observations); 0: the velocities at the control step (no filter)
+    velocity_filter: float = 0.0
 
     def __post_init__(self):
         object.__setattr__(self, "trim", tuple(float(x) for x in self.trim))
@@ -60,6 +63,12 @@ class NetworkSpec:
                              f"got {self.observations!r}")
         if self.hidden < 1:
             raise ValueError(f"network hidden must be >= 1, got {self.hidden}")
+        if not (np.isfinite(self.velocity_filter) and self.velocity_filter >= 0.0):
+            raise ValueError(f"network velocity_filter must be >= 0 s, got {self.velocity_filter}")
+        if self.velocity_filter > 0.0 and self.observations == "seed":
+            raise ValueError("network velocity_filter filters the velocity inputs, which the "
+                             "seed's nine observations lack; use observations 'velocity' or "
+                             "'station', or velocity_filter 0")
 
     @property
     def inputs(self) -> int:
@@ -114,6 +123,11 @@ class MLP:
     def observations(self) -> str:
         """The observation set this network reads (``tombo.sim`` asks for it)."""
         return self.spec.observations
+
+    @property
+    def velocity_filter(self) -> float:
+        """Time constant [s] of the velocity inputs' filter (``tombo.sim`` applies it)."""
+        return self.spec.velocity_filter
 
     def trim_offset(self) -> np.ndarray:
         """(K,) what the trim adds before the sigmoid: logit of the trim's place in each range
