@@ -3,25 +3,29 @@
     .venv/bin/python bench/lift_margin.py
 
 Prints ``tombo.report.beyond.lift_reserve()``, the measurement that section 7 of REPORT.md
-("Why: the dragonfly has no lift to spare") quotes: from 100 m in still air, constant commands
-on every wing; the vertical speed between 0.5 and 1 s and the uprightness at 1 s at the top of
-the strokes (40 Hz, 1.2 rad) for several twists; the sink speed without strokes; the climb of
-the robust preset's trim (35 Hz, 1.05 rad, 1.2 rad). Set beside the vertical turbulence of the
-wind test (moderate Dryden: sigma_w = 1.54 m/s, about 5 s at 2 m/s), these bound what any
-controller can hold.
+("Why") quotes, for the paper presets' 2 mm wings and the robust preset's thinner ones: on a
+vertical slider from 100 m in still air, constant commands on every wing: the climb at the top
+of the strokes (40 Hz, 1.2 rad) for several twists, the same strokes' force with the body held
+(nothing recoils), how much the trim's strokes shake the sampled vertical velocity, and in free
+flight the sink without strokes. Set beside the vertical turbulence of the wind test (moderate
+Dryden: sigma_w = 1.54 m/s, about 5 s at 2 m/s), these bound what any controller can hold.
 """
 
 from tombo.report.beyond import lift_reserve
 
 
 def main() -> None:
-    r = lift_reserve()
-    print(f"top strokes: {r['frequency']:g} Hz, 1.2 rad")
-    for c in r["climb"]:
-        print(f"  twist {c['twist']:4.2f} rad: climb {c['climb_m_s']:+.2f} m/s, "
-              f"up . z {c['up_dot']:.2f} at 1 s")
-    print(f"no strokes: sinks at {r['sink_m_s']:.2f} m/s")
-    print(f"trim (35 Hz, 1.05 rad, 1.2 rad): climbs at {r['trim_climb_m_s']:+.2f} m/s")
+    for m in lift_reserve()["models"]:
+        print(f"wings {1e3 * m['wing_thickness_m']:g} mm: {m['mass_g']:.3f} g, wings "
+              f"{100 * m['wing_share']:.0f} % of it")
+        print(f"  top strokes ({m['frequency']:g} Hz, 1.2 rad) climb: " + ", ".join(
+            f"twist {c['twist']:g} rad {c['climb_m_s']:+.2f} m/s" for c in m["climb"]))
+        print(f"  the same (twist 1.4 rad) with the body held: {m['held_lift_weights']:.2f} x "
+              f"the weight")
+        f, a, t = m["trim"]
+        print(f"  trim ({f:g} Hz, {a:g} rad, {t:g} rad): climbs {m['trim_climb_m_s']:+.2f} m/s; "
+              f"sampled vertical velocity std {m['trim_shake_m_s']:.2f} m/s")
+        print(f"  no strokes (free flight): sinks at {m['sink_m_s']:.2f} m/s")
 
 
 if __name__ == "__main__":

@@ -56,6 +56,7 @@ DEFAULTS: dict[str, Any] = {
         "target_altitude": 10.0,  # seed §4.1: target altitude 10 m
         "w1": 225.0,  # seed §4.2
         "w2": 2.0,  # seed §4.2
+        "tolerance": 1.0,  # seed §4.2: Eq. 2's altitude term halves 1 m off; smaller: sharper
         "w3": 225.0,  # station: the horizontal term's weight (as w1)
         "target_x": 0.0,  # station: the point to hold [m] (the start is above the origin)
         "target_y": 0.0,
@@ -67,6 +68,9 @@ DEFAULTS: dict[str, Any] = {
         # beyond the seed: the command (frequency Hz, amplitude rad, twist rad) a zero network
         # sends every wing; [0, 0, 0]: none, the middle of each range (the seed's mapping)
         "trim": [0.0, 0.0, 0.0],
+        # beyond the seed: time constant [s] of a low-pass filter on the velocity inputs of the
+        # velocity and station sets (every wing stroke shakes the body); 0: none
+        "velocity_filter": 0.0,
     },
     "model": {
         "scale": 1.0,  # seed §3.1: the 10x dragonfly
@@ -117,18 +121,28 @@ PRESETS: dict[str, dict[str, Any]] = {
         # still air first: CMA-ES learned to hover in ~35 generations; then the wind ramps in
         "curriculum": {"wind_from": 35, "ramp_generations": 35},
         # 5 s episodes teach 5 s flights (a 5 s-trained controller fell after ~30 s): 15 s;
-        # the kept controller is the latest generation's best (trained in the full wind)
-        "episode": {"seconds": 15.0, "evaluations": 2, "aggregate": "mean", "keep": "latest"},
+        # the kept controller is CMA-ES's mean after the last generation: every generation
+        # flies other conditions, so no single generation's best is a fair pick
+        "episode": {"seconds": 15.0, "evaluations": 2, "aggregate": "mean", "keep": "mean"},
         "start": {"altitude_jitter": 1.0, "tilt": 0.3, "yaw": 3.14159, "speed": 0.5,
                   "rate": 1.0},
-        # the altitude error input (velocity set) took 15 s still-air training from 50,000 to
-        # 338,500 of 340,500 at 30-60 generations
-        "network": {"observations": "velocity", "hidden": 12, "trim": [35.0, 1.05, 1.2]},
+        # 0.5 mm wings (the seed fixes the size and density, not the thickness): 2 mm wings are
+        # 46 % of the mass and the body recoils from every stroke, so that strokes lifting 2.8x
+        # the weight with the body held climb 0.47 m/s at best; 0.5 mm: 2.1 m/s (report §7)
+        "model": {"wing_thickness": 0.0005},
+        # Eq. 2's altitude term halves 0.3 m off (the seed's: 1 m), the target's precision
+        "task": {"tolerance": 0.3},
+        # the altitude error input took 15 s still-air training from 50,000 to 338,500 of
+        # 340,500; the airspeed (not the ground speed) so that a steady wind looks like still
+        # air; velocities filtered over 50 ms (2 strokes); a zero network near hover
+        "network": {"observations": "airspeed", "hidden": 12, "trim": [30.0, 0.9, 1.2],
+                    "velocity_filter": 0.05},
         "wind": {"turbulence": "moderate", "random_speed": [0.0, 2.5],
                  "random_directions": [-135.0, 135.0], "random_gust": 3.0},
     },
 }
-PRESETS["station"] = {**PRESETS["robust"], "task": {"name": "station"},
+PRESETS["station"] = {**PRESETS["robust"],
+                      "task": {**PRESETS["robust"]["task"], "name": "station"},
                       "network": {**PRESETS["robust"]["network"], "observations": "station"}}
 
 CHOICES = {
@@ -137,7 +151,7 @@ CHOICES = {
     "episode.after_touch": ("hold", "simulate"),
     "episode.aggregate": ("mean", "quantile"),
     "episode.keep": ("best", "latest", "mean"),
-    "network.observations": ("seed", "velocity", "station"),
+    "network.observations": ("seed", "velocity", "station", "airspeed"),
     "air.mode": ("uniform", "random"),
     "air.law": ("drag", "pressure"),
     "wind.turbulence": ("none", "light", "moderate", "severe"),

@@ -22,7 +22,10 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+import numpy as np
+
 from tombo import runs
+from tombo.model import WINGS
 from tombo.report.text import _rel
 from tombo.testflight import evaluate_controller
 from tombo.wind import Gust, WindConfig
@@ -42,36 +45,98 @@ ABLATION_GENERATIONS = 70
 
 # the robust preset with one knob removed (config overrides)
 ABLATION = {
-    "no trim (seed's mid-range outputs)": {"network.trim": [0.0, 0.0, 0.0]},
-    "seed's 9 observations": {"network.observations": "seed"},
+    # with the near-hover trim of the 2 mm wings (the thin wings' trim sinks on them)
+    "2 mm wings (the paper presets' model)": {"model.wing_thickness": 0.002,
+                                              "network.trim": [35.0, 1.05, 1.2]},
+    "ground speed instead of airspeed": {"network.observations": "velocity"},
+    "no velocity filter": {"network.velocity_filter": 0.0},
+    "the seed's 1 m tolerance": {"task.tolerance": 1.0},
     "no wind in training": {"wind.turbulence": "none", "wind.random_speed": [0.0, 0.0],
                             "wind.random_gust": 0.0},
 }
 
+PAPER_WING_THICKNESS = 0.002  # [m] ModelConfig's default: the paper presets' wings
 
-def lift_reserve() -> dict:
-    """What the dragonfly can climb and sink (``bench/lift_margin.py`` prints the same): from
-    100 m in still air, constant commands on every wing; the vertical speed between 0.5 and 1 s
-    and the uprightness at 1 s at the top strokes (40 Hz, 1.2 rad) for several twists, and the
-    sink speed without strokes after 3 - 4 s."""
+
+def _vertical_model(wing_thickness: float, armature: float = 0.0):
+    """The dragonfly on a vertical slider (no rotation, no tilt) from 100 m; ``armature`` adds
+    inertia to the slide only (a large one holds the body still against the strokes)."""
+    import mujoco
+
+    from tombo.model import ModelConfig, build_spec
+
+    spec = build_spec(ModelConfig(start_altitude=100.0, wing_thickness=wing_thickness))
+    spec.delete(spec.joint("root"))
+    slide = spec.body("thorax").add_joint()
+    slide.name, slide.type, slide.axis = "lift", mujoco.mjtJoint.mjJNT_SLIDE, [0.0, 0.0, 1.0]
+    slide.armature = armature
+    for key in list(spec.keys):
+        spec.delete(key)
+    return spec.compile()
+
+
+def _stroke(model, command, seconds: float, sample_dt: float = 0.01):
+    """Constant (f, A, tau) on every wing: the slide's position and velocity every
+    ``sample_dt`` s."""
+    import mujoco
+
+    from tombo import wings
+
+    data = mujoco.MjData(model)
+    ids = wings.actuator_ids(model)
+    for k, value in enumerate(command):
+        data.ctrl[ids[:, k]] = value
+    every = int(round(sample_dt / model.opt.timestep))
+    z, v = [], []
+    for _ in range(int(round(seconds / sample_dt))):
+        mujoco.mj_step(model, data, nstep=every)
+        z.append(float(data.qpos[0]))
+        v.append(float(data.qvel[0]))
+    return np.array(z), np.array(v)
+
+
+def lift_reserve(thicknesses: tuple[float, ...] | None = None) -> dict:
+    """What the dragonfly can climb and sink, per wing thickness (``bench/lift_margin.py``
+    prints the same; default: the paper presets' 2 mm wings and the robust preset's).
+
+    On a vertical slider (so that no tilt mixes in), from 100 m in still air, constant commands
+    on every wing: the climb (mean vertical speed between 0.5 and 1 s) at the top of the strokes
+    (40 Hz, 1.2 rad) for several twists, and the same strokes' mean force with the body held
+    (a slide of 10 kg inertia: nothing recoils), as a multiple of the weight; the standard
+    deviation of the vertical velocity sampled at the control rate (100 Hz) at the preset's
+    trim: how much each stroke shakes the body; in free flight, the sink without strokes."""
+    from tombo import config as cfg
     from tombo import sim, wings
     from tombo.model import build_model
 
-    model = build_model(start_altitude=100.0)
-    top = float(wings.command_ranges(model)[0, 0, 1])
-    climbs = []
-    for twist in (1.0, 1.2, 1.35, 1.5):
-        r = sim.evaluate(wings.constant(model, top, 1.2, twist), 1.0, model=model,
-                         population=1)
-        z = r.altitude[0]
-        climbs.append({"twist": twist, "climb_m_s": float((z[99] - z[49]) / 0.5),
-                       "up_dot": float(r.up_dot[0, 99])})
-    r = sim.evaluate(wings.constant(model, 0.0, 0.0, 0.0), 4.0, model=model, population=1)
-    sink = float(-(r.altitude[0, 399] - r.altitude[0, 299]))
-    trim = sim.evaluate(wings.constant(model, 35.0, 1.05, 1.2), 1.0, model=model,
-                        population=1).altitude[0]
-    return {"frequency": top, "climb": climbs, "sink_m_s": sink,
-            "trim_climb_m_s": float((trim[99] - trim[49]) / 0.5)}
+    if thicknesses is None:
+        thicknesses = (PAPER_WING_THICKNESS, cfg.load(preset="robust")["model"]["wing_thickness"])
+    trim = tuple(cfg.load(preset="robust")["network"]["trim"])
+    out = []
+    for thickness in thicknesses:
+        free = build_model(start_altitude=100.0, wing_thickness=thickness)
+        top = float(wings.command_ranges(free)[0, 0, 1])
+        mass = float(free.body_subtreemass[free.body("thorax").id])
+        wing_mass = sum(float(free.body_mass[free.body(w).id]) for w in WINGS)
+        model = _vertical_model(thickness)
+        climbs = []
+        for twist in (1.0, 1.2, 1.4):
+            z, _ = _stroke(model, (top, 1.2, twist), 1.0)
+            climbs.append({"twist": twist, "climb_m_s": float((z[99] - z[49]) / 0.5)})
+        held = _vertical_model(thickness, armature=10.0)
+        _, v = _stroke(held, (top, 1.2, 1.4), 0.5, sample_dt=1.0 / top)  # whole strokes
+        accel = (v[-1] - v[len(v) // 2]) / (0.5 - (len(v) // 2 + 1) / top)
+        held_lift = float(((mass + 10.0) * accel + mass * 9.8) / (mass * 9.8))
+        z, v = _stroke(model, trim, 1.0)
+        r = sim.evaluate(wings.constant(free, 0.0, 0.0, 0.0), 4.0, model=free, population=1)
+        out.append({
+            "wing_thickness_m": thickness, "mass_g": 1e3 * mass,
+            "wing_share": wing_mass / mass, "frequency": top, "climb": climbs,
+            "held_lift_weights": held_lift, "trim": list(trim),
+            "trim_climb_m_s": float((z[99] - z[49]) / 0.5),
+            "trim_shake_m_s": float(np.std(v[50:])),
+            "sink_m_s": float(-(r.altitude[0, 399] - r.altitude[0, 299]))})
+    return {"models": out}
 
 
 def test_winds(seconds: float) -> dict[str, WindConfig]:
@@ -143,15 +208,27 @@ def passed(t: Tested, condition: str, seconds: float) -> bool:
 
 def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
     seconds = results["seconds"]
+    from tombo import config as cfg
+
+    robust = cfg.load(preset="robust")
+    f, a, t = robust["network"]["trim"]
+    trim = f"{f:g} Hz, {a:g} rad, {t:g} rad twist"
+    tolerance = robust["task"]["tolerance"]
+    wing_mm = 1e3 * robust["model"]["wing_thickness"]
+    filter_ms = 1e3 * robust["network"]["velocity_filter"]
     lines = [f"## 7. Beyond the paper: flight that stays up, in wind - {wall_s / 60:.0f} min", "",
              "The seed's best dragonfly fell after about 90 s and its wind experiment never ran. "
              "Two presets go beyond it (`tombo train --preset robust`, `--preset station`): "
              "training under variation (each individual flies several flights per generation "
              "from random starts, in random steady winds, gusts and moderate turbulence, scored "
-             "by the mean), extended observations (the altitude error, velocities and body rates; "
-             "station keeping adds the way back to the point), a trim for the outputs (a zero "
-             "network commands 35 Hz, 1.05 rad, 1.2 rad twist, near the top of the strokes) "
-             "and CMA-ES. Every controller is "
+             "by the mean), extended observations (the altitude error, the climb rate, the "
+             f"airspeed and the body rates, through a {filter_ms:g} ms filter; station keeping "
+             "sees its ground speed and the way back to the point instead of the airspeed), a "
+             "trim for "
+             f"the outputs (a zero network commands {trim}), an altitude term that halves "
+             f"{tolerance:g} m off (the seed's: 1 m), wings {wing_mm:g} mm thick instead of "
+             f"{1e3 * PAPER_WING_THICKNESS:g} mm (\"Why\" below), "
+             "CMA-ES, and CMA-ES's mean as the kept controller. Every controller is "
              f"tested for up to {seconds:g} s in random drag, in still air and in wind "
              f"({TEST_WIND:g} m/s towards -x, a direction outside the training range of -135 "
              f"to 135 degrees, moderate Dryden turbulence and a {TEST_GUST:g} m/s 1 - cosine "
@@ -201,30 +278,47 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
 
 
 def _reserve_lines(results: dict) -> list[str]:
-    r = results["reserve"]
-    best = max(r["climb"], key=lambda c: c["climb_m_s"])
+    models = results["reserve"]["models"]
     sigma_w = WindConfig(turbulence="moderate").dryden()[0][2]
-    flights = [*results["robust"], *results["station"], *results["ablation"].values()]
-    longest = max(t.tests["wind"]["airtime_s"] for t in flights)
-    rows = ", ".join(f"twist {c['twist']:g} rad: {c['climb_m_s']:+.2f} m/s (up . z "
-                     f"{c['up_dot']:.2f})" for c in r["climb"])
+    f, a, t = models[0]["trim"]
+    lines = ["### Why: the wings' lift, and what the strokes do to the body", "",
+             "Measured in the same run (`bench/lift_margin.py` prints it too), on a vertical "
+             "slider (no tilt mixes in) from 100 m in still air, constant commands on every "
+             "wing:", "",
+             "| wings | mass [g] | wings' share | climb at the top strokes (40 Hz, 1.2 rad), "
+             "twist 1.0 / 1.2 / 1.4 rad [m/s] | the same, body held [x weight] | "
+             f"trim ({f:g} Hz, {a:g} rad, {t:g} rad): climb [m/s] / shake [m/s] | "
+             "no strokes: sink [m/s] |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for m in models:
+        climbs = " / ".join(f"{c['climb_m_s']:+.2f}" for c in m["climb"])
+        lines.append(f"| {1e3 * m['wing_thickness_m']:g} mm | {m['mass_g']:.2f} | "
+                     f"{100 * m['wing_share']:.0f} % | {climbs} | "
+                     f"{m['held_lift_weights']:.2f} | {m['trim_climb_m_s']:+.2f} / "
+                     f"{m['trim_shake_m_s']:.2f} | {m['sink_m_s']:.2f} |")
+    paper = next(m for m in models if m["wing_thickness_m"] == PAPER_WING_THICKNESS)
+    thin = [m for m in models if m is not paper]
     text = (
-        f"Measured in the same run (`bench/lift_margin.py` prints it too): at the top of the "
-        f"strokes ({r['frequency']:g} Hz, 1.2 rad, every wing) the dragonfly climbs at {rows} "
-        f"between 0.5 and 1 s; the best, {best['climb_m_s']:+.2f} m/s, comes with the body "
-        f"tilting (up . z {best['up_dot']:.2f}). Without strokes it sinks at "
-        f"{r['sink_m_s']:.2f} m/s; the trim sinks at {-r['trim_climb_m_s']:.2f} m/s. Its wings "
-        "make only drag (the seed's Eq. 1, no lift), and full strokes barely carry its weight "
-        f"(2.81 g). Moderate Dryden turbulence has a vertical intensity of {sigma_w:.2f} m/s "
-        "with a time constant of about 5 s at 2 m/s: every downdraft faster than the best climb "
-        "carries the dragonfly down with it, and a controller can only choose how to fall. "
-        f"That is why every wind flight of this experiment ended within {longest:.0f} s, "
-        "whatever the training. In still air the same margin shows as altitude error: a "
-        "controller that sank below 10 m in its first seconds has almost nothing to climb back "
-        "with, so the flights that last hover low (their RMS error is mostly that offset). The "
-        "lever is the flyer (more lift: wing area, stroke range), not the training; this "
-        "experiment keeps the seed's dragonfly.")
-    return ["### Why: the dragonfly has no lift to spare", "", text, ""]
+        "The wings make only drag (the seed's Eq. 1, no lift). With the body held, the top "
+        f"strokes of the 2 mm wings push {paper['held_lift_weights']:.1f} x the weight; free, "
+        f"they climb at {max(c['climb_m_s'] for c in paper['climb']):+.2f} m/s at best. At the "
+        "seed's density (120 kg/m3 for every part) a 2 mm wing is "
+        f"{100 * paper['wing_share']:.0f} % of the dragonfly's mass, so the body recoils from "
+        "every stroke (the 'shake': the standard deviation of the vertical velocity sampled at "
+        "the control rate), and the wing moves through the air by much less than its stroke. "
+        "The seed fixes the wings' size (15 cm span) and the density, not the thickness; the "
+        "beyond presets use thinner wings")
+    if thin:
+        m = thin[0]
+        text += (f" ({1e3 * m['wing_thickness_m']:g} mm: {100 * m['wing_share']:.0f} % of the "
+                 f"mass, climb up to {max(c['climb_m_s'] for c in m['climb']):+.2f} m/s, shake "
+                 f"{m['trim_shake_m_s']:.2f} m/s)")
+    text += (
+        f". Moderate Dryden turbulence has a vertical intensity of {sigma_w:.2f} m/s with a "
+        "time constant of about 5 s at 2 m/s: a downdraft faster than the best climb carries "
+        "the dragonfly down whatever the controller does, for as long as it lasts. The shake "
+        "is also why the velocity inputs are filtered: unfiltered, the climb-rate input is "
+        "mostly the stroke.")
+    return [*lines, "", text, ""]
 
 
 def figures(results: dict, fig: Path) -> dict:
