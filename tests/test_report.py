@@ -66,3 +66,22 @@ def test_plot_a_run(tmp_path):
     assert _png_size(run / "fitness.png")[0] > 200
     assert _png_size(run / "path.png")[0] > 200
     assert (run / "flight.npz").exists()
+
+
+def test_upside_down_counts_the_airborne_frames_with_the_body_inverted(tmp_path):
+    import numpy as np
+
+    from tombo.model import build_model, build_model_and_xml
+    from tombo.report.beyond import upside_down
+    from tombo.trajectory import Trajectory
+
+    model, xml = build_model_and_xml()
+    qpos = np.tile(build_model().key("start").qpos, (6, 1))
+    qpos[[1, 4], 3:7] = [0.0, 1.0, 0.0, 0.0]  # frames 1 and 4: turned 180 degrees about x
+    qpos[2, 3:7] = [np.cos(0.3), 0.0, np.sin(0.3), 0.0]  # frame 2: pitched 0.6 rad, upright
+    time = np.arange(6) * 0.02
+    path = tmp_path / "t.npz"
+    Trajectory.from_qpos(model, time, qpos, xml, {}).save(path)
+    # airborne until 0.06 s: frames 0-3, one of them upside down; frame 4 is after the landing
+    assert upside_down({"trajectory": str(path), "airtime_s": 0.06}) == 0.25
+    assert upside_down({"trajectory": str(path), "airtime_s": 0.08}) == 0.4

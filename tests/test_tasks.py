@@ -32,18 +32,27 @@ def test_hover_is_the_seeds_equation_2():
     np.testing.assert_allclose(terms["altitude"] + terms["upright"], f)
 
 
-def test_station_adds_the_horizontal_distance_in_the_same_shape():
+def test_station_adds_the_distance_to_the_point_in_the_same_shape():
     altitude = [[10.0, 11.0, 10.0]]
     up = [[1.0, 1.0, 0.0]]
     horizontal = [[[1.0, 2.0], [1.0, 1.0], [4.0, 6.0]]]  # target (1, 2): 0, 1 and 5 m away
     task = tasks.make("station", target_x=1.0, target_y=2.0)
     f = task.fitness(_result(altitude, up, horizontal=horizontal))
-    expected = 225 * (1 + 1 / 2 + 1) + 225 * (1 + 1 / 2 + 1 / 26) + 2 * (1 + 1 + 0)
+    # 3D distances from (1, 2, 10): 0, sqrt(1 + 1) and 5 m
+    expected = 225 * (1 + 1 / 2 + 1) + 225 * (1 + 1 / 3 + 1 / 26) + 2 * (1 + 1 + 0)
     np.testing.assert_allclose(f, [expected])
     m = task.metrics(_result(altitude, up, horizontal=horizontal))
     np.testing.assert_allclose(m["drift_rms_m"], [np.sqrt((0 + 1 + 25) / 3)])
     np.testing.assert_allclose(m["drift_max_m"], [5.0])
     assert task.target == (1.0, 2.0, 10.0)
+
+
+def test_station_does_not_pay_for_landing_below_the_point():
+    # (the episode holds a landed state): on the ground right below the point, 10 m off
+    landed = _result([[0.0] * 3], [[1.0] * 3])
+    hovering = _result([[10.5] * 3], [[1.0] * 3], horizontal=[[[0.5, 0.0]] * 3])
+    task = tasks.make("station", tolerance=0.3)
+    assert task.terms(landed)["position"][0] < 0.01 * task.terms(hovering)["position"][0]
 
 
 def test_tolerance_is_where_the_altitude_term_halves():
@@ -57,6 +66,10 @@ def test_tolerance_is_where_the_altitude_term_halves():
     station = tasks.make("station", tolerance=0.3).terms(_result([[10.0] * 3], [[0.0] * 3],
                                                                horizontal=horizontal))
     np.testing.assert_allclose(station["position"], [225 * (1 + 1 / 2 + 1 / 5)])
+    # 0.3 m below and 0.3 m aside: 0.3 sqrt(2) m from the point, 1 / (2 + 1)
+    off = _result([[9.7]], [[0.0]], horizontal=[[[0.3, 0.0]]])
+    np.testing.assert_allclose(tasks.make("station", tolerance=0.3).terms(off)["position"],
+                               [225 / 3])
     for bad in (0.0, -1.0, float("nan")):
         with pytest.raises(ValueError, match="tolerance must be a positive number"):
             tasks.make("hover", tolerance=bad)

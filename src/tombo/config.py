@@ -57,14 +57,14 @@ DEFAULTS: dict[str, Any] = {
         "w1": 225.0,  # seed §4.2
         "w2": 2.0,  # seed §4.2
         "tolerance": 1.0,  # seed §4.2: Eq. 2's altitude term halves 1 m off; smaller: sharper
-        "w3": 225.0,  # station: the horizontal term's weight (as w1)
+        "w3": 225.0,  # station: the weight of the distance-to-the-point term (as w1)
         "target_x": 0.0,  # station: the point to hold [m] (the start is above the origin)
         "target_y": 0.0,
     },
     "network": {
         "outputs": 12,  # seed §3.2: 12 (per wing) or 6 (per pair)
         "hidden": 24,  # seed §3.2
-        "observations": "seed",  # seed §3.2: the nine inputs; velocity | station: beyond it
+        "observations": "seed",  # seed §3.2: the nine inputs; velocity | airspeed | station: beyond
         # beyond the seed: the command (frequency Hz, amplitude rad, twist rad) a zero network
         # sends every wing; [0, 0, 0]: none, the middle of each range (the seed's mapping)
         "trim": [0.0, 0.0, 0.0],

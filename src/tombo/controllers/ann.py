@@ -7,7 +7,8 @@ One set of weights per individual; each layer is one batched matrix product for 
 population. The seed names the layers but not the activations or scalings; tombo's choices:
 
 - inputs: the nine observations of ``tombo.observations`` (``observations = "seed"``; the
-  extended sets ``velocity`` (16) and ``station`` (18) go beyond the seed), with the altitude
+  extended sets ``velocity`` (16), ``airspeed`` (16) and ``station`` (18) go beyond the seed,
+  optionally through a low-pass filter, ``velocity_filter``), with the altitude
   multiplied by ``altitude_scale`` = 0.1 /m (the 10 m target becomes 1; the seed's other inputs
   are in [-1, 1]);
 - hidden: tanh, with biases;
@@ -67,8 +68,8 @@ class NetworkSpec:
             raise ValueError(f"network velocity_filter must be >= 0 s, got {self.velocity_filter}")
         if self.velocity_filter > 0.0 and self.observations == "seed":
             raise ValueError("network velocity_filter filters the velocity inputs, which the "
-                             "seed's nine observations lack; use observations 'velocity' or "
-                             "'station', or velocity_filter 0")
+                             "seed's nine observations lack; use observations 'velocity', "
+                             "'airspeed' or 'station', or velocity_filter 0")
 
     @property
     def inputs(self) -> int:

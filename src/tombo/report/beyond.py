@@ -170,9 +170,10 @@ def run(rep, quick: bool) -> dict:
         for k, (name, wind) in enumerate(winds.items()):
             traj = rep.out / "flights" / f"{label}-{k}-seed{seed}.npz"
             test_seed = (TEST_SEED_STILL if k == 0 else TEST_SEED_WIND) + seed
-            tests[name] = evaluate_controller(controller, duration=seconds, drag="random",
-                                              seed=test_seed, wind=wind, threads=rep.threads,
-                                              trajectory=str(traj), frame_dt=0.02)
+            r = evaluate_controller(controller, duration=seconds, drag="random",
+                                    seed=test_seed, wind=wind, threads=rep.threads,
+                                    trajectory=str(traj), frame_dt=0.02)
+            tests[name] = {**r, "upside_down": upside_down(r)}
         return Tested(label, seed, run, wall, tests)
 
     def one(label: str, preset: str, seed: int, overrides: dict) -> Tested:
@@ -199,6 +200,17 @@ def run(rep, quick: bool) -> dict:
         rep.log(f"  ablation: {name}")
         out["ablation"][name] = one(slug, "robust", seeds[0], {**overrides, "generations": at})
     return out
+
+
+def upside_down(report: dict) -> float:
+    """The share of a test flight's airborne frames (every 0.02 s) with the body upside down
+    (body up . world up < 0): how much of its flight a controller spends tumbling."""
+    from tombo.observations import world_up_in_body
+    from tombo.trajectory import Trajectory
+
+    traj = Trajectory.load(report["trajectory"])
+    airborne = traj.time <= report["airtime_s"] + 1e-9
+    return float(np.mean(world_up_in_body(traj.qpos[airborne])[:, 2] < 0.0))
 
 
 def passed(t: Tested, condition: str, seconds: float) -> bool:
@@ -235,18 +247,20 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
              f"gust across it at {min(TEST_GUST_AT, seconds / 2):g} s), with test seeds not "
              "used in training.", ""]
     for preset, what in (("robust", "hover (the seed's Eq. 2)"),
-                         ("station", "station keeping (Eq. 2 plus a horizontal term)")):
+                         ("station", "station keeping (Eq. 2 plus the distance to the point)")):
         rows = results[preset]
         lines += [f"### `{preset}`: {what}", "",
                   "| training seed | training wall [s] | condition | airtime [s] | altitude RMS "
-                  "[m] | altitude max [m] | drift RMS [m] | drift max [m] | target met |",
-                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+                  "[m] | altitude max [m] | drift RMS [m] | drift max [m] | upside down "
+                  "[% of airtime] | target met |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
         for t in rows:
             for cond, r in t.tests.items():
                 lines.append(
                     f"| {t.seed} | {t.train_wall_s:.0f} | {cond} | {r['airtime_s']:.1f} | "
                     f"{r['altitude_rmse_m']:.3f} | {r['altitude_max_error_m']:.2f} | "
                     f"{r['drift_rms_m']:.2f} | {r['drift_max_m']:.2f} | "
+                    f"{100 * r['upside_down']:.0f} | "
                     f"{'yes' if passed(t, cond, seconds) else 'no'} |")
         lines.append("")
         for cond in rows[0].tests:
@@ -265,14 +279,15 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
     lines += ["### Ablation: the robust preset with one knob removed (training seed 0)", "",
               f"Each row trains {at} generations (the robust preset's own row is its run's "
               f"controller after {at} generations): the same budget, one knob removed.", "",
-              "| removed | training wall [s] | still air: airtime [s] / RMS [m] | wind: airtime "
-              "[s] / RMS [m] |", "| --- | --- | --- | --- |"]
+              "| removed | training wall [s] | still air: airtime [s] / RMS [m] / upside down "
+              "[%] | wind: airtime [s] / RMS [m] / upside down [%] |", "| --- | --- | --- | --- |"]
     base = results["ablation_base"]
     for name, t in [("nothing (the robust preset)", base), *results["ablation"].items()]:
         s, w = t.tests["still air"], t.tests["wind"]
         lines.append(f"| {name} | {t.train_wall_s:.0f} | {s['airtime_s']:.1f} / "
-                     f"{s['altitude_rmse_m']:.3f} | {w['airtime_s']:.1f} / "
-                     f"{w['altitude_rmse_m']:.3f} |")
+                     f"{s['altitude_rmse_m']:.3f} / {100 * s['upside_down']:.0f} | "
+                     f"{w['airtime_s']:.1f} / {w['altitude_rmse_m']:.3f} / "
+                     f"{100 * w['upside_down']:.0f} |")
     lines.append("")
     return lines
 
@@ -318,7 +333,20 @@ def _reserve_lines(results: dict) -> list[str]:
         "the dragonfly down whatever the controller does, for as long as it lasts. The shake "
         "is also why the velocity inputs are filtered: unfiltered, the climb-rate input is "
         "mostly the stroke.")
-    return [*lines, "", text, ""]
+    flights = [*results["robust"], *results["station"], *results["ablation"].values(),
+               results["ablation_base"]]
+    share = {c: [100 * t.tests[c]["upside_down"] for t in flights] for c in flights[0].tests}
+    tumble = ("How the flights end shows in the upside-down column: over all test flights of "
+              "this section, " + "; ".join(
+                  f"in {c} between {min(v):.0f} and {max(v):.0f} % of the airtime (median "
+                  f"{float(np.median(v)):.0f} %)" for c, v in share.items()) +
+              " was spent with the body upside down, with its strokes pushing it towards the "
+              "ground. A likely reason, not tested in this section: Eq. 2 weighs uprightness "
+              "with w2 = 2 against w1 = 225 for the altitude, so training rewards holding the "
+              "altitude far more than holding the attitude; simply raising w2 is no cure, as "
+              "a dragonfly landed upright (the episode holds its landing state) then scores "
+              "the upright term for the rest of the episode.")
+    return [*lines, "", text, "", tumble, ""]
 
 
 def figures(results: dict, fig: Path) -> dict:

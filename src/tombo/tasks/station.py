@@ -1,19 +1,22 @@
 """Station keeping: hold a point in 3D, upright, against the wind (beyond the seed).
 
     value = sum over control steps i of
-            ( w1 / ((dz_i / tol)^2 + 1) + w3 / ((dh_i / tol)^2 + 1) + w2 * YDot_i )
+            ( w1 / ((dz_i / tol)^2 + 1) + w3 / ((d_i / tol)^2 + 1) + w2 * YDot_i )
 
-with dz_i the altitude minus the target altitude, dh_i the horizontal distance from the target
-point (target_x, target_y) and YDot_i = body up . world up, all after control step i: the
-seed's Eq. 2 with a horizontal term of the same long-tailed shape (1 at the point, half at
-``tol`` off; the seed's 1 m by default, as in ``tombo.tasks.hover``). A dragonfly that drifts
-with the wind keeps the altitude term but loses the horizontal one.
+with dz_i the altitude minus the target altitude, d_i the distance (in 3D) from the target
+point (target_x, target_y, target_altitude) and YDot_i = body up . world up, all after control
+step i: the seed's Eq. 2 with a term for the point of the same long-tailed shape (1 at the
+point, half at ``tol`` off; the seed's 1 m by default, as in ``tombo.tasks.hover``). A
+dragonfly that drifts with the wind keeps the altitude term but loses the point's. The point's
+term measures the distance in 3D, not only the horizontal one: an episode holds a landed
+dragonfly's state, and a horizontal term would pay one that dropped straight onto the ground
+below the point as if it hovered there (found when every station controller fell within 5 s).
 
 ==========  =====================================================  ==================
 term        per control step                                       weight
 ==========  =====================================================  ==================
 altitude    1 / ((dz_i / tol)^2 + 1)                               w1 = 225 (seed's)
-position    1 / ((dh_i / tol)^2 + 1)                               w3 = 225
+position    1 / ((d_i / tol)^2 + 1)                                w3 = 225
 upright     YDot_i                                                 w2 = 2 (seed's)
 ==========  =====================================================  ==================
 
@@ -57,10 +60,10 @@ class StationTask:
         """Each weighted term, summed over the episode's control steps, (P,) each."""
         dz = (result.altitude - self.target_altitude) / self.tolerance
         dh2 = ((result.horizontal - np.array([self.target_x, self.target_y])) ** 2).sum(axis=2)
-        dh2 /= self.tolerance**2
+        d2 = dh2 / self.tolerance**2 + dz * dz  # the 3D distance's square, in tolerances
         return {
             "altitude": self.w1 * np.sum(1.0 / (dz * dz + 1.0), axis=1),
-            "position": self.w3 * np.sum(1.0 / (dh2 + 1.0), axis=1),
+            "position": self.w3 * np.sum(1.0 / (d2 + 1.0), axis=1),
             "upright": self.w2 * np.sum(result.up_dot, axis=1),
         }
 
