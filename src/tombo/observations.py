@@ -48,8 +48,9 @@ With a ``velocity_filter`` time constant tau > 0 (``NetworkSpec``; beyond the se
 10-15 read the body's velocities through a first-order low-pass filter of time constant tau,
 updated at every control step (``tombo.sim``: v_f += dt / (tau + dt) (v - v_f), from the start's
 velocities), instead of their values at that instant. Every wing stroke shakes the body: with the
-2 mm wings of the paper presets the sampled vertical velocity swings by 2.2 m/s (standard
-deviation) about a mean climb of tenths of a m/s; a filter of ~2 strokes keeps the mean.
+2 mm wings of the paper presets, at 35 Hz and 1.05 rad, the sampled vertical velocity swings
+by 2.2 m/s (standard deviation) about a mean climb of tenths of a m/s; a filter of ~2 strokes
+keeps the mean.
 
 The heading frame turns with the body's yaw only, so these inputs do not depend on which way
 the world's axes point: a wind from a new direction looks like one the controller has met at
