@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from tombo import runs
-from tombo.model import WINGS
+from tombo.model import WINGS, ModelConfig
 from tombo.report.text import _rel
 from tombo.testflight import evaluate_controller
 from tombo.wind import Gust, WindConfig
@@ -43,10 +43,12 @@ TEST_SEED_STILL, TEST_SEED_WIND = 2000, 3000  # + training seed: seeds training 
 # after as many generations (training seed 0): the same budget, one knob removed
 ABLATION_GENERATIONS = 70
 
+PAPER_WING_THICKNESS = ModelConfig.wing_thickness  # [m] the default: the paper presets' wings
+
 # the robust preset with one knob removed (config overrides)
 ABLATION = {
     # with the near-hover trim of the 2 mm wings (the thin wings' trim sinks on them)
-    "2 mm wings (the paper presets' model)": {"model.wing_thickness": 0.002,
+    "2 mm wings (the paper presets' model)": {"model.wing_thickness": PAPER_WING_THICKNESS,
                                               "network.trim": [35.0, 1.05, 1.2]},
     "ground speed instead of airspeed": {"network.observations": "velocity"},
     "no velocity filter": {"network.velocity_filter": 0.0},
@@ -55,15 +57,12 @@ ABLATION = {
                             "wind.random_gust": 0.0},
 }
 
-PAPER_WING_THICKNESS = 0.002  # [m] ModelConfig's default: the paper presets' wings
-
-
 def _vertical_model(wing_thickness: float, armature: float = 0.0):
     """The dragonfly on a vertical slider (no rotation, no tilt) from 100 m; ``armature`` adds
     inertia to the slide only (a large one holds the body still against the strokes)."""
     import mujoco
 
-    from tombo.model import ModelConfig, build_spec
+    from tombo.model import build_spec
 
     spec = build_spec(ModelConfig(start_altitude=100.0, wing_thickness=wing_thickness))
     spec.delete(spec.joint("root"))
@@ -109,9 +108,10 @@ def lift_reserve(thicknesses: tuple[float, ...] | None = None) -> dict:
     from tombo import sim, wings
     from tombo.model import build_model
 
+    robust = cfg.load(preset="robust")
     if thicknesses is None:
-        thicknesses = (PAPER_WING_THICKNESS, cfg.load(preset="robust")["model"]["wing_thickness"])
-    trim = tuple(cfg.load(preset="robust")["network"]["trim"])
+        thicknesses = (PAPER_WING_THICKNESS, robust["model"]["wing_thickness"])
+    trim = tuple(robust["network"]["trim"])
     out = []
     for thickness in thicknesses:
         free = build_model(start_altitude=100.0, wing_thickness=thickness)
@@ -125,7 +125,8 @@ def lift_reserve(thicknesses: tuple[float, ...] | None = None) -> dict:
             climbs.append({"twist": twist, "climb_m_s": float((z[99] - z[49]) / 0.5)})
         held = _vertical_model(thickness, armature=10.0)
         _, v = _stroke(held, (top, 1.2, 1.4), 0.5, sample_dt=1.0 / top)  # whole strokes
-        accel = (v[-1] - v[len(v) // 2]) / (0.5 - (len(v) // 2 + 1) / top)
+        k = len(v) // 2  # the mean acceleration over the second half: v[i] is at (i + 1) / top
+        accel = (v[-1] - v[k]) / ((len(v) - 1 - k) / top)
         held_lift = float(((mass + 10.0) * accel + mass * 9.8) / (mass * 9.8))
         z, v = _stroke(model, trim, 1.0)
         r = sim.evaluate(wings.constant(free, 0.0, 0.0, 0.0), 4.0, model=free, population=1)
@@ -222,7 +223,7 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
     seconds = results["seconds"]
     from tombo import config as cfg
 
-    robust = cfg.load(preset="robust")
+    robust = cfg.load(path=results["robust"][0].run / "config.toml")  # what was trained
     f, a, t = robust["network"]["trim"]
     trim = f"{f:g} Hz, {a:g} rad, {t:g} rad twist"
     tolerance = robust["task"]["tolerance"]
