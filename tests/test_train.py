@@ -160,6 +160,52 @@ def test_keep_mean_holds_cmaes_mean(tmp_path):
         _config(**{"episode.keep": "mean"})
 
 
+VALIDATED = {"episode.keep": "validated", "optimizer": "cmaes", "generations": 5,
+             "start.tilt": 0.2, "wind.random_speed": [0.0, 1.5], "curriculum.wind_from": 1,
+             "curriculum.ramp_generations": 1, "episode.validation_seconds": 0.3,
+             "episode.validation_flights": 2}
+
+
+def test_keep_validated_holds_the_best_validated_mean(tmp_path):
+    from tombo import validation
+    from tombo.model import build_model
+    from tombo.optimizers.cmaes import CMAES
+
+    config = _config(**VALIDATED)
+    train(config, tmp_path / "v")
+    rows = np.loadtxt(tmp_path / "v" / "validation.csv", delimiter=",", skiprows=1)
+    # from the curriculum's end (generation 2), every 2 generations, and the last one
+    assert rows[:, 0].tolist() == [2, 4, 5]
+    best = runs.load_controller(tmp_path / "v")
+    i = int(np.argmax(rows[:, 1]))
+    assert best["generation"] == rows[i, 0] and best["fitness"] == rows[i, 1]
+    assert rows[:, -1].tolist() == [1.0] + [float(r[1] > rows[:k + 1, 1].max())
+                                            for k, r in enumerate(rows[1:])]
+    # the kept genome is CMA-ES's mean after that generation
+    at = runs.load_checked(runs.checkpoint_path(tmp_path / "v", int(rows[i, 0])), "checkpoint")
+    n = len(best["genome"])
+    state = runs.optimizer_state(CMAES(n, population=6), at)
+    np.testing.assert_array_equal(CMAES(n, population=6).center(state), best["genome"])
+    # flown again on a new validator, it scores the same; its still-air flights have no wind
+    validator = validation.Validator(config, build_model(cfg.model_config(config)))
+    assert validator.score(best["genome"], 0).score == rows[i, 1]
+    still, wind = (plan for _, plan in validator.sets)
+    assert still.wind_draws is None and np.abs(wind.wind_draws.steady).max() > 0.1
+    np.testing.assert_array_equal(still.start[0], wind.start[0])  # the same starts
+    # an interrupted run resumes to the same validations and controller
+    with pytest.raises(KeyboardInterrupt):
+        train(config, tmp_path / "r", progress=lambda g: (_ for _ in ()).throw(
+            KeyboardInterrupt) if g.generation == 3 else None)
+    train(config, tmp_path / "r", resume=True)
+    assert (tmp_path / "r" / "validation.csv").read_bytes() == \
+        (tmp_path / "v" / "validation.csv").read_bytes()
+    np.testing.assert_array_equal(runs.load_controller(tmp_path / "r")["genome"], best["genome"])
+    with pytest.raises(cfg.ConfigError, match="needs optimizer 'cmaes'"):
+        _config(**{**VALIDATED, "optimizer": "ga"})
+    with pytest.raises(cfg.ConfigError, match="validation_flights"):
+        _config(**{**VALIDATED, "episode.validation_flights": 0})
+
+
 def test_resume_after_an_interruption_is_bit_identical(reference, tmp_path):
     run, result = reference
     target = tmp_path / "interrupted"

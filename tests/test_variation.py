@@ -96,6 +96,31 @@ def test_per_simulation_winds_follow_their_draws():
         WindDraws(np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1), np.zeros(1))
 
 
+def test_random_vertical_wind_is_drawn_after_the_rest():
+    kw = dict(speed=(1.0, 2.0), gust=3.0, gust_window=(0.0, 4.0))
+    plain = draw_winds(np.random.default_rng(5), 64, **kw)
+    up = draw_winds(np.random.default_rng(5), 64, vertical=(-1.5, 0.5), **kw)
+    # the horizontal winds and gusts are the ones drawn without it; z is uniform in the range
+    np.testing.assert_array_equal(up.steady[:, :2], plain.steady[:, :2])
+    np.testing.assert_array_equal(up.gust_peak, plain.gust_peak)
+    np.testing.assert_array_equal(up.gust_start, plain.gust_start)
+    assert (plain.steady[:, 2] == 0).all()
+    z = up.steady[:, 2]
+    assert z.min() >= -1.5 and z.max() <= 0.5 and z.min() < -1.0 and z.max() > 0.0
+    # the simulations get it, and the curriculum ramps it with the rest of the wind
+    field = Wind(WindConfig(), np.arange(64, dtype=np.uint64), 0.01, up)
+    np.testing.assert_array_equal(field.next()[:, 2], z)
+    config = cfg.load(preset="robust", overrides={"wind.random_vertical": [-1.0, 0.5]})
+    c = config["curriculum"]
+    mid = variation.at_generation(config, c["wind_from"] + c["ramp_generations"] // 2 - 1)
+    f = mid["wind"]["turbulence_scale"]
+    assert mid["wind"]["random_vertical"] == pytest.approx([-1.0 * f, 0.5 * f])
+    only = cfg.load(overrides={"wind.random_vertical": [-1.0, -1.0]})
+    assert variation.varied(only)
+    with pytest.raises(cfg.ConfigError, match="random_vertical"):
+        cfg.load(overrides={"wind.random_vertical": [0.5, -1.0]})
+
+
 def test_turbulence_follows_each_simulations_own_wind():
     # two simulations, steady winds along x and along y: each one's turbulence u axis is its own
     draws = WindDraws(np.array([[3.0, 0, 0], [0, 3.0, 0]]), np.zeros((2, 3)), np.zeros(2),

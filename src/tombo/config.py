@@ -43,6 +43,13 @@ DEFAULTS: dict[str, Any] = {
         # the one that met the easiest ones), and one generation's best is picked by two noisy
         # flights: the mean is the sturdier estimate
         "keep": "best",
+        # keep = "validated" (tombo.validation): CMA-ES's mean with the best score on fixed
+        # validation flights (validation_flights random starts, once in still air and once in
+        # the full wind, validation_seconds each), validated every validate_every generations
+        # from the curriculum's end and at the last generation
+        "validate_every": 2,
+        "validation_flights": 4,
+        "validation_seconds": 30.0,
     },
     "start": {  # each flight's start, drawn per generation (seed: the same start every time)
         "altitude_jitter": 0.0,  # [m] altitude uniform in start_altitude +- this
@@ -98,6 +105,9 @@ DEFAULTS: dict[str, Any] = {
         "random_speed": [0.0, 0.0],
         "random_directions": [0.0, 360.0],
         "random_gust": 0.0,
+        # and a steady vertical wind uniform in random_vertical [m/s] (up > 0: a downdraft is
+        # negative); [0, 0]: none
+        "random_vertical": [0.0, 0.0],
     },
     "curriculum": {
         # beyond the seed (tombo.variation): still air before generation wind_from, then the
@@ -121,9 +131,12 @@ PRESETS: dict[str, dict[str, Any]] = {
         # still air first: CMA-ES learned to hover in ~35 generations; then the wind ramps in
         "curriculum": {"wind_from": 35, "ramp_generations": 35},
         # 5 s episodes teach 5 s flights (a 5 s-trained controller fell after ~30 s): 15 s;
-        # the kept controller is CMA-ES's mean after the last generation: every generation
-        # flies other conditions, so no single generation's best is a fair pick
-        "episode": {"seconds": 15.0, "evaluations": 2, "aggregate": "mean", "keep": "mean"},
+        # the kept controller is CMA-ES's mean with the best score on fixed validation flights
+        # (tombo.validation): every generation flies other conditions, so no single
+        # generation's best is a fair pick, and the mean drifts (one run's means of generations
+        # 80-100 held 10 m to 0.11-0.42 m RMS in still air; its last one: 0.33 m)
+        "episode": {"seconds": 15.0, "evaluations": 2, "aggregate": "mean",
+                    "keep": "validated"},
         "start": {"altitude_jitter": 1.0, "tilt": 0.3, "yaw": 3.14159, "speed": 0.5,
                   "rate": 1.0},
         # 0.5 mm wings (the seed fixes the size and density, not the thickness): 2 mm wings are
@@ -150,7 +163,7 @@ CHOICES = {
     "backend": ("local", "ray"),
     "episode.after_touch": ("hold", "simulate"),
     "episode.aggregate": ("mean", "quantile"),
-    "episode.keep": ("best", "latest", "mean"),
+    "episode.keep": ("best", "latest", "mean", "validated"),
     "network.observations": ("seed", "velocity", "station", "airspeed"),
     "air.mode": ("uniform", "random"),
     "air.law": ("drag", "pressure"),
@@ -286,9 +299,15 @@ def validate(config: dict[str, Any]) -> None:
         raise ConfigError("config key 'episode.seconds' must be > 0")
     if config["episode"]["evaluations"] < 1:
         raise ConfigError("config key 'episode.evaluations' must be >= 1")
-    if config["episode"]["keep"] == "mean" and config["optimizer"] != "cmaes":
-        raise ConfigError("config key 'episode.keep' = 'mean' needs optimizer 'cmaes' (the GA "
-                          "has no mean); use 'best' or 'latest'")
+    keep = config["episode"]["keep"]
+    if keep in ("mean", "validated") and config["optimizer"] != "cmaes":
+        raise ConfigError(f"config key 'episode.keep' = '{keep}' needs optimizer 'cmaes' (the "
+                          "GA has no mean); use 'best' or 'latest'")
+    for key in ("validate_every", "validation_flights"):
+        if config["episode"][key] < 1:
+            raise ConfigError(f"config key 'episode.{key}' must be >= 1")
+    if config["episode"]["validation_seconds"] <= 0:
+        raise ConfigError("config key 'episode.validation_seconds' must be > 0")
     if not 0.0 <= config["episode"]["quantile"] <= 1.0:
         raise ConfigError("config key 'episode.quantile' must be in [0, 1]")
     for key, value in config["start"].items():
@@ -298,6 +317,10 @@ def validate(config: dict[str, Any]) -> None:
     if not 0.0 <= lo <= hi:
         raise ConfigError("config key 'wind.random_speed' must be [low, high] with "
                           f"0 <= low <= high, got {[lo, hi]}")
+    lo, hi = config["wind"]["random_vertical"]
+    if not lo <= hi:
+        raise ConfigError("config key 'wind.random_vertical' must be [low, high] m/s with "
+                          f"low <= high (a downdraft is negative), got {[lo, hi]}")
     a, b = config["wind"]["random_directions"]
     if not a <= b:
         raise ConfigError(f"config key 'wind.random_directions' must be [from, to] degrees with "

@@ -3,7 +3,8 @@
     runs/paper-12-seed0/
       config.toml            the resolved config (rerun: tombo train --config config.toml)
       metrics.csv            one row per generation (METRICS columns)
-      best.npz               the best controller so far (tombo eval reads it)
+      best.npz               the kept controller so far (episode.keep; tombo eval reads it)
+      validation.csv         episode.keep = "validated": one row per validated generation
       checkpoints/gen_000042.npz   optimizer state after generation 42, with a checksum
 
 Every file is written atomically (a reader sees the old or the new file, never a mix), so a

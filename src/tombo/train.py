@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from tombo import config as cfg
-from tombo import runs, sim, variation, wings
+from tombo import runs, sim, validation, variation, wings
 from tombo.controllers.ann import MLP
 from tombo.io import write_text
 from tombo.model import build_model
@@ -140,7 +140,7 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
     opt = cfg.optimizer(config, spec.size)
     ranges = wings.command_ranges(model)
 
-    start, rows = 0, []
+    start, rows, checks = 0, [], []
     state = opt.init(config["seed"])
     if resume and (last := runs.latest_checkpoint(run)) is not None:
         arrays = runs.load_checked(last, "checkpoint")
@@ -148,6 +148,7 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
             raise runs.RunError(f"{last}: written by another config; it cannot continue this run")
         state = runs.optimizer_state(opt, arrays)
         rows = list(arrays["metrics"])
+        checks = list(arrays["validation"]) if "validation" in arrays else []
         start = int(arrays["generation"])
         for stale in run.rglob(".*.tmp"):  # half-written files of a killed process
             stale.unlink()
@@ -156,6 +157,12 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
 
     wall0 = time.perf_counter() - (rows[-1][-1] if rows else 0.0)
     best_genome, best_fitness = opt.best(state) if start else (None, -np.inf)
+    validator = None
+    if config["episode"]["keep"] == "validated":
+        validator = validation.Validator(config, model)
+        if start:  # what best.npz held at the checkpoint
+            best_genome, best_fitness = arrays["kept_genome"], float(arrays["kept_fitness"])
+    best_validated = max((r[1] for r in checks), default=-np.inf)
     flights = config["population"] * config["episode"]["evaluations"]
     evaluator = make_evaluator(config, model, flights)
     cache = ResultCache() if reuse and deterministic(config) and \
@@ -183,14 +190,27 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
                 improved = bool(np.isfinite(fitness[i]))
                 if improved:  # (a generation that all failed keeps the previous one)
                     best_genome, best_fitness = np.array(genomes[i]), float(fitness[i])
-            elif keep == "mean":  # CMA-ES's mean; its "fitness": the generation's mean
+            elif keep == "mean" or (keep == "validated" and not checks):
+                # CMA-ES's mean; its "fitness": the generation's mean (validated: until the
+                # first validation)
                 ok = np.isfinite(fitness)
                 best_genome = opt.center(state)
                 best_fitness = float(fitness[ok].mean()) if ok.any() else -np.inf
                 improved = True
+            elif keep == "validated":
+                improved = False
             else:
                 best_genome, best_fitness = opt.best(state)
                 improved = best_fitness > previous_best
+            if validator is not None and validator.due(g + 1):
+                row = validator.score(opt.center(state), g + 1)
+                kept = row.score > best_validated or not checks
+                checks.append(row.array(kept))
+                if kept:  # its "fitness": the validation score
+                    best_validated = row.score
+                    best_genome, best_fitness = opt.center(state), row.score
+                    improved = True
+                validation.write_csv(run, np.array(checks))
             if improved:  # before the checkpoint: a resume rewrites it
                 runs.save_controller(run / "best.npz", best_genome, text, fitness=best_fitness,
                                      generation=g + 1)
@@ -202,6 +222,8 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
                 "metrics": metrics,
                 "kept_genome": np.array(best_genome),  # what best.npz holds after it
                 "kept_fitness": np.array(best_fitness),
+                **({"validation": np.array(checks).reshape(-1, len(validation.COLUMNS))}
+                   if validator is not None else {}),
                 **runs.optimizer_arrays(opt, state),
             })
             runs.write_metrics(run, metrics)
@@ -211,6 +233,8 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
                                     float(metrics[-1, 4]), float(metrics[-1, -1])))
     finally:
         getattr(evaluator, "close", lambda: None)()  # the Ray backend's workers
+        if validator is not None:
+            validator.close()
     return TrainResult(run, best_genome, float(best_fitness), np.array(rows))
 
 

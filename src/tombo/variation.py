@@ -58,11 +58,12 @@ class Conditions:
         start = draw_starts(model, rng, k, config["start"])
         w = config["wind"]
         draws = None
-        if w["random_speed"][1] > 0 or w["random_gust"] > 0:
+        if _random_wind(w):
             seconds = config["episode"]["seconds"]
             draws = draw_winds(rng, k, speed=tuple(w["random_speed"]),
                                directions_deg=tuple(w["random_directions"]),
-                               gust=w["random_gust"], gust_window=(0.0, max(seconds - 1.0, 0.0)))
+                               gust=w["random_gust"], gust_window=(0.0, max(seconds - 1.0, 0.0)),
+                               vertical=tuple(w["random_vertical"]))
         tile = np.tile(np.arange(k), population)  # flight j of each individual: condition j
         return cls(population, k, flight_seeds[tile],
                    (start[0][tile], start[1][tile]),
@@ -91,6 +92,7 @@ def at_generation(config: dict, generation: int) -> dict:
     w = dict(config["wind"])
     w["random_speed"] = [v * f for v in w["random_speed"]]
     w["random_gust"] *= f
+    w["random_vertical"] = [v * f for v in w["random_vertical"]]
     w["steady"] = [v * f for v in w["steady"]]
     w["gust"] = [v * f for v in w["gust"]]
     if f == 0.0:
@@ -102,9 +104,11 @@ def at_generation(config: dict, generation: int) -> dict:
 
 def varied(config: dict) -> bool:
     """Whether the config varies the start or the wind per flight."""
-    w = config["wind"]
-    return any(v > 0 for v in config["start"].values()) or w["random_speed"][1] > 0 or \
-        w["random_gust"] > 0
+    return any(v > 0 for v in config["start"].values()) or _random_wind(config["wind"])
+
+
+def _random_wind(w: dict) -> bool:
+    return w["random_speed"][1] > 0 or w["random_gust"] > 0 or any(w["random_vertical"])
 
 
 def draw_starts(model: mujoco.MjModel, rng: np.random.Generator, n: int,

@@ -316,11 +316,14 @@ class WindDraws:
 def draw_winds(rng: np.random.Generator, n: int, *, speed: tuple[float, float] = (0.0, 0.0),
                directions_deg: tuple[float, float] = (0.0, 360.0), gust: float = 0.0,
                gust_window: tuple[float, float] = (0.0, 5.0),
-               gust_seconds: tuple[float, float] = (0.5, 2.0)) -> WindDraws:
+               gust_seconds: tuple[float, float] = (0.5, 2.0),
+               vertical: tuple[float, float] = (0.0, 0.0)) -> WindDraws:
     """``n`` random winds: a horizontal steady wind of speed uniform in ``speed`` [m/s] blowing
     towards an angle uniform in ``directions_deg`` (degrees from world x towards y), and one
     gust of peak magnitude uniform in [0, ``gust``] m/s in a uniformly random 3D direction,
-    starting uniformly in ``gust_window`` [s] and lasting uniformly ``gust_seconds`` [s]."""
+    starting uniformly in ``gust_window`` [s] and lasting uniformly ``gust_seconds`` [s]; with
+    a ``vertical`` range other than (0, 0), a steady vertical wind uniform in it [m/s, up > 0:
+    a downdraft is negative], drawn after the rest (the other draws stay the same)."""
     lo, hi = (float(x) for x in speed)
     angle = np.radians(rng.uniform(*directions_deg, size=n))
     u = rng.uniform(lo, hi, size=n)
@@ -328,8 +331,11 @@ def draw_winds(rng: np.random.Generator, n: int, *, speed: tuple[float, float] =
     direction = rng.normal(size=(n, 3))
     direction /= np.linalg.norm(direction, axis=1, keepdims=True)
     peak = direction * rng.uniform(0.0, gust, size=(n, 1))
-    return WindDraws(steady, peak, rng.uniform(*gust_window, size=n),
-                     rng.uniform(*gust_seconds, size=n))
+    start = rng.uniform(*gust_window, size=n)
+    seconds = rng.uniform(*gust_seconds, size=n)
+    if tuple(vertical) != (0.0, 0.0):
+        steady[:, 2] = rng.uniform(*(float(x) for x in vertical), size=n)
+    return WindDraws(steady, peak, start, seconds)
 
 
 class Wind:
