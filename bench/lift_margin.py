@@ -7,7 +7,8 @@ Prints ``tombo.report.beyond.lift_reserve()``, the measurement that section 7 of
 vertical slider from 100 m in still air, constant commands on every wing: the climb at the top
 of the strokes (40 Hz, 1.2 rad) for several twists, the same strokes' force with the body held
 (nothing recoils), how much the trim's strokes shake the sampled vertical velocity, and in free
-flight the sink without strokes. Set beside the vertical turbulence of the wind test (moderate
+flight the sink without strokes and the best climb of constant strokes (each pair its own) that
+keeps the body upright. Set beside the vertical turbulence of the wind test (moderate
 Dryden: sigma_w = 1.54 m/s, about 5 s at 2 m/s), these bound what any controller can hold.
 """
 
@@ -26,6 +27,10 @@ def main() -> None:
         print(f"  trim ({f:g} Hz, {a:g} rad, {t:g} rad): climbs {m['trim_climb_m_s']:+.2f} m/s; "
               f"sampled vertical velocity std {m['trim_shake_m_s']:.2f} m/s")
         print(f"  no strokes (free flight): sinks at {m['sink_m_s']:.2f} m/s")
+        u = m["upright_climb"]
+        print(f"  free flight, upright: climbs {u['climb_m_s']:+.2f} m/s (fore pair "
+              f"{u['fore'][0]:g} rad amplitude, {u['fore'][1]:g} rad twist; hind pair "
+              f"{u['hind'][0]:g} / {u['hind'][1]:g} rad)")
 
 
 if __name__ == "__main__":

@@ -49,6 +49,10 @@ def test_reproduce_only_beyond(tmp_path):
         assert len(list((out / "runs").glob(f"{preset}-seed*"))) == 2
         assert f"(figures/{preset}_wind_path.png)" in report
     assert "drift RMS" in report and "still air" in report and "| wind |" in report
+    assert "### The kept controller: validated, or the last mean" in report
+    assert "(free, upright)" in report and "(slider)" in report  # the ideal hold's climbs
+    for run in (out / "runs").glob("robust-seed*"):  # each run validated its means
+        assert (run / "validation.csv").exists() and (run / "mean_latest.npz").exists()
     bad = subprocess.run([*cmd, "--only", "beyond,loops"], capture_output=True, text=True)
     assert bad.returncode == 2 and "loops" in bad.stderr
     partial = subprocess.run([*cmd, "--only", "six,beyond"], capture_output=True, text=True)
@@ -85,3 +89,29 @@ def test_upside_down_counts_the_airborne_frames_with_the_body_inverted(tmp_path)
     # airborne until 0.06 s: frames 0-3, one of them upside down; frame 4 is after the landing
     assert upside_down({"trajectory": str(path), "airtime_s": 0.06}) == 0.25
     assert upside_down({"trajectory": str(path), "airtime_s": 0.08}) == 0.4
+
+
+def test_ideal_hold_against_closed_forms():
+    import numpy as np
+
+    from tombo.report.beyond import ideal_hold, test_updrafts
+
+    dt = 0.01
+    # a 3.05 m/s downdraft against a 2 m/s climb: it sinks 1.05 m/s, 10.5 mm a step, and
+    # reaches the ground in step ceil(10 / 0.0105) = 953
+    air, rms = ideal_hold(np.full((2000, 1), -3.05), dt, climb=2.0, sink=2.6)
+    j = np.arange(1, 954)
+    assert air[0] == pytest.approx(9.53)
+    assert rms[0] == pytest.approx(np.sqrt(np.mean((0.0105 * j) ** 2)), rel=1e-9)
+    # a wind within both limits is cancelled exactly; a 4 m/s updraft lifts it at 1.4 m/s
+    t = np.arange(3000) * dt
+    w = np.stack([1.5 * np.sin(t), np.full_like(t, 4.0)], axis=1)
+    air, rms = ideal_hold(w, dt, climb=2.0, sink=2.6)
+    assert air.tolist() == pytest.approx([30.0, 30.0]) and rms[0] < 1e-12
+    j = np.arange(1, 3001)
+    assert rms[1] == pytest.approx(1.4 * dt * np.sqrt(np.mean(j ** 2.0)), rel=1e-9)
+    # the test's series is the moderate Dryden vertical component (sigma_w 1.54 m/s)
+    from tombo import sim
+
+    series = test_updrafts(300.0, sim.individual_seeds(7, 40))
+    assert series.shape == (30000, 40) and 1.3 < series.std() < 1.8

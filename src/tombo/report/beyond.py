@@ -39,6 +39,8 @@ TEST_GUST_SECONDS = 2.0  # [s]
 TARGET_RMSE_M = 0.3
 TARGET_TRAIN_S = 15 * 60.0
 TEST_SEED_STILL, TEST_SEED_WIND = 2000, 3000  # + training seed: seeds training never used
+IDEAL_SEED = 9000  # the other turbulence series of an ideal altitude hold (ideal_holds)
+IDEAL_CLIMBS = (1.0, 2.5, 3.0)  # [m/s] climbs of an ideal altitude hold, beside the measured ones
 # the ablation's budget: generations of each run, against the robust preset's own controller
 # after as many generations (training seed 0): the same budget, one knob removed
 ABLATION_GENERATIONS = 70
@@ -130,14 +132,107 @@ def lift_reserve(thicknesses: tuple[float, ...] | None = None) -> dict:
         held_lift = float(((mass + 10.0) * accel + mass * 9.8) / (mass * 9.8))
         z, v = _stroke(model, trim, 1.0)
         r = sim.evaluate(wings.constant(free, 0.0, 0.0, 0.0), 4.0, model=free, population=1)
+        upright = _upright_climb(free, top)
         out.append({
             "wing_thickness_m": thickness, "mass_g": 1e3 * mass,
             "wing_share": wing_mass / mass, "frequency": top, "climb": climbs,
             "held_lift_weights": held_lift, "trim": list(trim),
             "trim_climb_m_s": float((z[99] - z[49]) / 0.5),
             "trim_shake_m_s": float(np.std(v[50:])),
-            "sink_m_s": float(-(r.altitude[0, 399] - r.altitude[0, 299]))})
+            "sink_m_s": float(-(r.altitude[0, 399] - r.altitude[0, 299])),
+            "upright_climb": upright})
     return {"models": out}
+
+
+UPRIGHT_TWISTS = (0.8, 1.0, 1.2, 1.4, 1.5)  # [rad] of the fore and the hind pair
+UPRIGHT_AMPLITUDES = (1.0, 1.2)  # [rad]
+UPRIGHT_MIN_UP = 0.9  # body up . world up at every control step: upright (< 26 degrees)
+
+
+def _upright_climb(model, frequency: float) -> dict:
+    """The best climb of constant strokes in free flight that stays upright: the fore and the
+    hind pair each at ``frequency`` with their own amplitude and twist (a grid of
+    ``UPRIGHT_AMPLITUDES`` x ``UPRIGHT_TWISTS`` per pair), from rest, with no controller; the
+    climb is the mean vertical speed between 0.5 and 1 s of the combinations whose body stays
+    upright (``UPRIGHT_MIN_UP``) throughout the second. Differential strokes balance the
+    pitch that equal ones give at full power (equal ones tumble at twist 1.4)."""
+    import itertools
+
+    from tombo import sim
+
+    grid = list(itertools.product(UPRIGHT_AMPLITUDES, UPRIGHT_TWISTS, UPRIGHT_AMPLITUDES,
+                                  UPRIGHT_TWISTS))
+    command = np.zeros((len(grid), 4, 3))
+    for i, (af, tf, ah, th) in enumerate(grid):
+        command[i, :2] = frequency, af, tf  # fore_left, fore_right
+        command[i, 2:] = frequency, ah, th  # hind_left, hind_right
+    r = sim.evaluate(lambda obs: command, 1.0, model=model, population=len(grid))
+    climb = (r.altitude[:, 99] - r.altitude[:, 49]) / 0.5
+    ok = (r.up_dot[:, :100] >= UPRIGHT_MIN_UP).all(axis=1) & ~r.touched
+    i = int(np.argmax(np.where(ok, climb, -np.inf)))
+    af, tf, ah, th = grid[i]
+    return {"climb_m_s": float(climb[i]), "fore": [af, tf], "hind": [ah, th],
+            "upright_share": float(ok.mean())}
+
+
+def ideal_hold(w: np.ndarray, dt: float, climb: float, sink: float,
+               target: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
+    """An idealised altitude hold in the vertical wind ``w`` (T, n) [m/s] sampled every ``dt``
+    s: a flyer that sees the wind, answers at once, and climbs or sinks through the air at any
+    rate in [-``sink``, ``climb``], always straight towards ``target`` (c = clip(-w - e / dt),
+    e the altitude error: it cancels the wind and the error within one step where it can).
+    Its altitude z' = w + c starts at ``target``; it lands when z reaches 0. Returns each
+    flight's airtime [s] and altitude RMS error over it [m]. It is below 10 m only while a
+    downdraft outruns the climb, and then as little as any flyer with that climb can be that
+    holds 10 m meanwhile (a controller could bank altitude above 10 m beforehand, at a cost in
+    precision)."""
+    w = np.asarray(w, dtype=np.float64)
+    steps, n = w.shape
+    z = np.full(n, float(target))
+    up = np.ones(n, dtype=bool)
+    sq = np.zeros(n)
+    airtime = np.full(n, steps * dt)
+    for k in range(steps):
+        c = np.clip(-w[k] - (z - target) / dt, -sink, climb)
+        z = np.where(up, z + (w[k] + c) * dt, z)
+        landed = up & (z <= 0.0)
+        airtime[landed] = (k + 1) * dt
+        up &= ~landed
+        sq += np.where(up | landed, (z - target) ** 2, 0.0)
+    return airtime, np.sqrt(sq / np.round(airtime / dt))
+
+
+def test_updrafts(seconds: float, seeds: np.ndarray, dt: float = 0.01) -> np.ndarray:
+    """The vertical wind (T, n) [m/s] of the wind test's turbulence, for simulation seeds
+    ``seeds`` (those of ``tombo eval --seed S``: ``sim.individual_seeds(S, 1)``)."""
+    from tombo.wind import Wind
+
+    field = Wind(test_winds(seconds)["wind"], np.asarray(seeds, dtype=np.uint64), dt)
+    return np.array([field.next()[:, 2] for _ in range(int(round(seconds / dt)))])
+
+
+def ideal_holds(seconds: float, climbs: tuple[float, ...], sink: float = np.inf,
+                others: int = 200) -> dict:
+    """``ideal_hold`` in the wind test's vertical turbulence for each climb in ``climbs``:
+    per wind test flight of ``SEEDS`` (the very series those flights met), and the share of
+    ``others`` flights with other seeds that stay up the whole test (and within
+    ``TARGET_RMSE_M``). By default the flyer may sink as fast as it likes (generous: an
+    updraft never lifts it off 10 m; only the downdrafts faster than its climb do)."""
+    from tombo import sim
+
+    tests = np.concatenate([sim.individual_seeds(TEST_SEED_WIND + s, 1) for s in SEEDS])
+    w_tests = test_updrafts(seconds, tests)
+    w_others = test_updrafts(seconds, sim.individual_seeds(IDEAL_SEED, others))
+    out = []
+    for climb in climbs:
+        air, rms = ideal_hold(w_tests, 0.01, climb, sink)
+        air2, rms2 = ideal_hold(w_others, 0.01, climb, sink)
+        up = air2 >= seconds - 1e-9
+        out.append({"climb_m_s": climb, "airtime_s": air.tolist(), "rmse_m": rms.tolist(),
+                    "others_up": float(up.mean()),
+                    "others_target": float((up & (rms2 <= TARGET_RMSE_M)).mean())})
+    return {"sink_m_s": None if np.isinf(sink) else sink, "others": others,
+            "sigma_w": float(w_others.std()), "holds": out}
 
 
 def test_winds(seconds: float) -> dict[str, WindConfig]:
@@ -183,11 +278,19 @@ def run(rep, quick: bool) -> dict:
         wall = float(runs.read_metrics(path)["wall_s"][-1])
         return tested(label, seed, path, path / "best.npz", wall)
 
+    reserve = lift_reserve()
+    thin = reserve["models"][-1]  # the robust preset's wings
+    climbs = sorted({round(thin["upright_climb"]["climb_m_s"], 2),
+                     round(max(c["climb_m_s"] for c in thin["climb"]), 2), *IDEAL_CLIMBS})
     out = {"seconds": seconds, "winds": {k: dataclasses.asdict(w) for k, w in winds.items()},
-           "reserve": lift_reserve()}
+           "reserve": reserve,
+           "ideal": ideal_holds(seconds, tuple(climbs))}
     for preset in ("robust", "station"):
         rep.log(f"  {preset}: {len(seeds)} training seeds")
         out[preset] = [one(preset, preset, s, {}) for s in seeds]
+    # what the validated pick (episode.keep) changes: the same runs' last CMA-ES mean
+    out["robust_latest_mean"] = [tested("robust-latest-mean", t.seed, t.run, latest_mean(t.run),
+                                        t.train_wall_s) for t in out["robust"]]
     out["ablation"] = {}
     gens = 2 if quick else ABLATION_GENERATIONS
     base = out["robust"][0]
@@ -201,6 +304,22 @@ def run(rep, quick: bool) -> dict:
         rep.log(f"  ablation: {name}")
         out["ablation"][name] = one(slug, "robust", seeds[0], {**overrides, "generations": at})
     return out
+
+
+def latest_mean(run: Path) -> Path:
+    """CMA-ES's mean after a run's last generation, as a controller file in the run."""
+    from tombo import config as cfg
+
+    path = run / "mean_latest.npz"
+    if path.exists():
+        return path
+    config = cfg.load(path=run / "config.toml")
+    last = runs.latest_checkpoint(run)
+    arrays = runs.load_checked(last, "checkpoint")
+    opt = cfg.optimizer(config, cfg.network_spec(config).size)
+    runs.save_controller(path, opt.center(runs.optimizer_state(opt, arrays)), cfg.dumps(config),
+                         fitness=float("nan"), generation=int(arrays["generation"]))
+    return path
 
 
 def upside_down(report: dict) -> float:
@@ -241,7 +360,8 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
              f"the outputs (a zero network commands {trim}), an altitude term that halves "
              f"{tolerance:g} m off (the seed's: 1 m), wings {wing_mm:g} mm thick instead of "
              f"{1e3 * PAPER_WING_THICKNESS:g} mm (\"Why\" below), "
-             "CMA-ES, and CMA-ES's mean as the kept controller. Every controller is "
+             "CMA-ES, and as the kept controller the CMA-ES mean that scores best on fixed "
+             "validation flights. Every controller is "
              f"tested for up to {seconds:g} s in random drag, in still air and in wind "
              f"({TEST_WIND:g} m/s towards -x, a direction outside the training range of -135 "
              f"to 135 degrees, moderate Dryden turbulence and a {TEST_GUST:g} m/s 1 - cosine "
@@ -275,8 +395,10 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
                      f"<= {TARGET_TRAIN_S:.0f} s): {met}.")
         lines += ["", f"![{preset} training]({_rel(figs[preset + '_fitness'], out)})",
                   "", f"![{preset} in wind]({_rel(figs[preset + '_path'], out)})", ""]
+    lines += _kept_lines(results)
     at = results["ablation_generations"]
     lines += _reserve_lines(results)
+    lines += _ideal_lines(results)
     lines += ["### Ablation: the robust preset with one knob removed (training seed 0)", "",
               f"Each row trains {at} generations (the robust preset's own row is its run's "
               f"controller after {at} generations): the same budget, one knob removed.", "",
@@ -350,6 +472,78 @@ def _reserve_lines(results: dict) -> list[str]:
     return [*lines, "", text, "", tumble, ""]
 
 
+def _kept_lines(results: dict) -> list[str]:
+    robust = results["robust"]
+    lines = ["### The kept controller: validated, or the last mean", "",
+             "The robust runs above keep CMA-ES's mean with the best score on fixed validation "
+             "flights (`episode.keep = \"validated\"`, `tombo.validation`; each run's "
+             "`validation.csv`). The same runs' mean after the last generation (the previous "
+             "`keep = \"mean\"`), flown in the same tests:", "",
+             "| training seed | validated: generation | still air: airtime [s] / RMS [m] | "
+             "wind: airtime [s] / RMS [m] | last mean: still air | last mean: wind |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    for t, m in zip(robust, results["robust_latest_mean"], strict=True):
+        kept = runs.load_controller(t.run / "best.npz")["generation"]
+        cells = [f"{r['airtime_s']:.1f} / {r['altitude_rmse_m']:.3f}"
+                 for r in (t.tests["still air"], t.tests["wind"], m.tests["still air"],
+                           m.tests["wind"])]
+        lines.append(f"| {t.seed} | {kept} | " + " | ".join(cells) + " |")
+    seconds = results["seconds"]
+    n = [sum(passed(t, "still air", seconds) for t in rows)
+         for rows in (robust, results["robust_latest_mean"])]
+    lines += ["", f"Still air target (the whole test within {TARGET_RMSE_M} m): {n[0]} of "
+              f"{len(robust)} validated, {n[1]} of {len(robust)} with the last mean.", ""]
+    return lines
+
+
+def _ideal_lines(results: dict) -> list[str]:
+    b = results["ideal"]
+    seconds = results["seconds"]
+    thin = results["reserve"]["models"][-1]
+    up = thin["upright_climb"]
+    slider = max(c["climb_m_s"] for c in thin["climb"])
+    lines = ["### What any controller could do in this wind: an ideal altitude hold", "",
+             f"The dragonfly's climb is bounded. In free flight, with no controller, the best "
+             f"constant strokes of the {1e3 * thin['wing_thickness_m']:g} mm wings that keep the "
+             f"body upright (fore pair {up['fore'][0]:g} rad amplitude, {up['fore'][1]:g} rad "
+             f"twist; hind pair {up['hind'][0]:g} / {up['hind'][1]:g} rad; "
+             f"{100 * up['upright_share']:.0f} % of the grid stays upright) climb at "
+             f"{up['climb_m_s']:.2f} m/s; on the slider (no tilt possible) the top strokes climb "
+             f"at {slider:.2f} m/s. An idealised flyer that sees the wind and answers at once, "
+             "climbing through the air at any rate up to such a climb and sinking as fast as "
+             "it likes (generous: no updraft lifts it), always straight towards 10 m, flown "
+             "through the "
+             "very vertical turbulence of each wind test flight (the same series, "
+             f"sigma_w {b['sigma_w']:.2f} m/s), and through {b['others']} other series of it "
+             f"(`beyond.ideal_hold`):", "",
+             f"| climb [m/s] | wind test flights, training seeds {', '.join(map(str, SEEDS))}: "
+             f"airtime [s] / RMS [m] | other flights: up {seconds:g} s | and RMS "
+             f"<= {TARGET_RMSE_M} m |", "| --- | --- | --- | --- |"]
+    for row in b["holds"]:
+        c = row["climb_m_s"]
+        note = (" (free, upright)" if abs(c - up["climb_m_s"]) < 0.006 else
+                " (slider)" if abs(c - slider) < 0.006 else "")
+        cells = ", ".join(f"{a:.0f} / {r:.2f}" for a, r in zip(row["airtime_s"], row["rmse_m"],
+                                                               strict=True))
+        lines.append(f"| {c:.2f}{note} | {cells} | {100 * row['others_up']:.0f} % | "
+                     f"{100 * row['others_target']:.0f} % |")
+    free = next((r for r in b["holds"] if abs(r["climb_m_s"] - up["climb_m_s"]) < 0.006), None)
+    if free is not None:
+        n = sum(a >= seconds - 1e-9 for a in free["airtime_s"])
+        lines += ["", f"At the free upright climb this ideal hold stays up the whole test in {n} "
+                  f"of the {len(SEEDS)} wind test flights, and stays up within "
+                  f"{TARGET_RMSE_M} m RMS in {100 * free['others_target']:.0f} % of the other "
+                  "series: a downdraft faster than the climb carries any flyer down for as long "
+                  "as it lasts. A controller could last longer only by keeping altitude in "
+                  "reserve above 10 m, which Eq. 2 pays for."]
+        ideal = dict(zip(SEEDS, free["airtime_s"], strict=True))
+        trained = [(t.seed, t.tests["wind"]["airtime_s"]) for t in results["robust"]]
+        lines.append("The robust controllers' wind flights against it (airtime, trained / "
+                     "ideal hold at the free upright climb): " + ", ".join(
+                         f"seed {s} {a:.0f} / {ideal[s]:.0f} s" for s, a in trained) + ".")
+    return [*lines, ""]
+
+
 def figures(results: dict, fig: Path) -> dict:
     from tombo.report import figures as f
     from tombo.trajectory import Trajectory
@@ -375,7 +569,9 @@ def summary(results: dict) -> dict:
                           for k, r in t.tests.items()}}
 
     return {"seconds": results["seconds"], "reserve": results["reserve"],
-            **{p: [flat(t) for t in results[p]] for p in ("robust", "station")},
+            "ideal": results["ideal"],
+            **{p: [flat(t) for t in results[p]]
+               for p in ("robust", "station", "robust_latest_mean")},
             "ablation": {k: flat(t) for k, t in results["ablation"].items()},
             "ablation_base": flat(results["ablation_base"]),
             "ablation_generations": results["ablation_generations"]}

@@ -145,7 +145,8 @@ class Reproduction:
         """A beyond-the-paper preset's config (quick: tiny budgets)."""
         flat = {"seed": seed, "threads": self.threads or 0, **overrides}
         if self.quick:
-            flat = {"generations": 2, "population": 6, "episode.seconds": 0.5, **flat}
+            flat = {"generations": 2, "population": 6, "episode.seconds": 0.5,
+                    "episode.validation_seconds": 0.5, "episode.validation_flights": 2, **flat}
         return cfg.load(preset=preset, overrides=flat)
 
     def controller_at(self, run: Path, generation: int) -> Path:
