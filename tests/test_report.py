@@ -115,3 +115,22 @@ def test_ideal_hold_against_closed_forms():
 
     series = test_updrafts(300.0, sim.individual_seeds(7, 40))
     assert series.shape == (30000, 40) and 1.3 < series.std() < 1.8
+
+
+def test_split_winds_are_the_parts_of_the_wind_test():
+    import numpy as np
+
+    from tombo import sim
+    from tombo.report.beyond import split_winds, test_winds
+    from tombo.wind import Wind
+
+    seeds = sim.individual_seeds(3001, 2)
+    whole, vertical, horizontal = (
+        np.array([f.next() for _ in range(2000)]) for f in
+        (Wind(w, seeds, 0.01) for w in (test_winds(300.0)["wind"],
+                                        *split_winds(300.0).values())))
+    np.testing.assert_array_equal(vertical[..., 2], whole[..., 2])
+    np.testing.assert_array_equal(horizontal[..., :2], whole[..., :2])
+    steady = np.array([-2.0, 0.0])  # before the gust (at 150 s): the steady wind alone
+    np.testing.assert_array_equal(vertical[..., :2], np.broadcast_to(steady, (2000, 2, 2)))
+    assert (horizontal[..., 2] == 0).all() and whole[..., 2].std() > 1.0

@@ -13,8 +13,8 @@ not used in training:
 
 Targets (the issue's): airtime = the whole test for at least 4 of 5 seeds with altitude RMS
 error <= 0.3 m, in both conditions, and <= 15 min of training per seed on 2 cores. The ablation
-trains the robust preset (training seed 0) with one knob removed at a time and runs the same two
-tests.
+trains the robust preset (training seed 0) with one knob removed (or added) at a time and runs
+the same two tests.
 """
 
 from __future__ import annotations
@@ -57,6 +57,10 @@ ABLATION = {
     "the seed's 1 m tolerance": {"task.tolerance": 1.0},
     "no wind in training": {"wind.turbulence": "none", "wind.random_speed": [0.0, 0.0],
                             "wind.random_gust": 0.0},
+    # one knob added instead: a steady vertical wind per flight, so that training meets
+    # sustained downdrafts (the wind test's are up to ~4 m/s; its sigma_w is 1.54 m/s)
+    "+ downdrafts in training (wind.random_vertical -0.8 to 0.3 m/s)": {
+        "wind.random_vertical": [-0.8, 0.3]},
 }
 
 def _vertical_model(wing_thickness: float, armature: float = 0.0):
@@ -244,6 +248,20 @@ def test_winds(seconds: float) -> dict[str, WindConfig]:
     }
 
 
+def split_winds(seconds: float) -> dict[str, WindConfig]:
+    """The wind test with only the vertical, or only the horizontal, part of its turbulence
+    (the same steady wind and gust; with the same seed each part is the very series the whole
+    test has: the components are independent streams)."""
+    wind = test_winds(seconds)["wind"]
+    sigma, length = wind.dryden()
+    return {
+        "vertical turbulence only": dataclasses.replace(
+            wind, turbulence="custom", sigma=(0.0, 0.0, sigma[2]), length=tuple(length)),
+        "horizontal turbulence only": dataclasses.replace(
+            wind, turbulence="custom", sigma=(sigma[0], sigma[1], 0.0), length=tuple(length)),
+    }
+
+
 @dataclasses.dataclass
 class Tested:
     """One training run and its two test flights."""
@@ -288,6 +306,15 @@ def run(rep, quick: bool) -> dict:
     for preset in ("robust", "station"):
         rep.log(f"  {preset}: {len(seeds)} training seeds")
         out[preset] = [one(preset, preset, s, {}) for s in seeds]
+    # which part of the wind brings them down: the robust controllers in each part alone
+    out["robust_split"] = []
+    for t in out["robust"]:
+        row = {}
+        for name, wind in split_winds(seconds).items():
+            r = evaluate_controller(t.run / "best.npz", duration=seconds, drag="random",
+                                    seed=TEST_SEED_WIND + t.seed, wind=wind, threads=rep.threads)
+            row[name] = {k: r[k] for k in ("airtime_s", "altitude_rmse_m")}
+        out["robust_split"].append(row)
     # what the validated pick (episode.keep) changes: the same runs' last CMA-ES mean
     out["robust_latest_mean"] = [tested("robust-latest-mean", t.seed, t.run, latest_mean(t.run),
                                         t.train_wall_s) for t in out["robust"]]
@@ -401,9 +428,11 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
     lines += _ideal_lines(results)
     lines += ["### Ablation: the robust preset with one knob removed (training seed 0)", "",
               f"Each row trains {at} generations (the robust preset's own row is its run's "
-              f"controller after {at} generations): the same budget, one knob removed.", "",
-              "| removed | training wall [s] | still air: airtime [s] / RMS [m] / upside down "
-              "[%] | wind: airtime [s] / RMS [m] / upside down [%] |", "| --- | --- | --- | --- |"]
+              f"controller after {at} generations): the same budget, one knob removed (a row "
+              "with + adds one instead).", "",
+              "| removed (+: added) | training wall [s] | still air: airtime [s] / RMS [m] / "
+              "upside down [%] | wind: airtime [s] / RMS [m] / upside down [%] |",
+              "| --- | --- | --- | --- |"]
     base = results["ablation_base"]
     for name, t in [("nothing (the robust preset)", base), *results["ablation"].items()]:
         s, w = t.tests["still air"], t.tests["wind"]
@@ -464,11 +493,11 @@ def _reserve_lines(results: dict) -> list[str]:
                   f"in {c} between {min(v):.0f} and {max(v):.0f} % of the airtime (median "
                   f"{float(np.median(v)):.0f} %)" for c, v in share.items()) +
               " was spent with the body upside down, with its strokes pushing it towards the "
-              "ground. A likely reason, not tested in this section: Eq. 2 weighs uprightness "
-              "with w2 = 2 against w1 = 225 for the altitude, so training rewards holding the "
-              "altitude far more than holding the attitude; simply raising w2 is no cure, as "
-              "a dragonfly landed upright (the episode holds its landing state) then scores "
-              "the upright term for the rest of the episode.")
+              "ground. Eq. 2 weighs uprightness with w2 = 2 against w1 = 225 for the altitude; "
+              "simply raising w2 is no cure, as a dragonfly landed upright (the episode holds "
+              "its landing state) then scores the upright term for the rest of the episode. "
+              "Which part of the wind brings the flights down, and what the climb allows, "
+              "follow.")
     return [*lines, "", text, "", tumble, ""]
 
 
@@ -502,7 +531,20 @@ def _ideal_lines(results: dict) -> list[str]:
     thin = results["reserve"]["models"][-1]
     up = thin["upright_climb"]
     slider = max(c["climb_m_s"] for c in thin["climb"])
-    lines = ["### What any controller could do in this wind: an ideal altitude hold", "",
+    split = results["robust_split"]
+    parts = list(split[0])
+    lines = ["### Which part of the wind brings them down", "",
+             "The robust controllers in the wind test with only one part of its turbulence (the "
+             "same steady wind, gust and test seed; each part is the very series of the whole "
+             "test):", "",
+             "| training seed | whole wind: airtime [s] | " +
+             " | ".join(f"{p}: airtime [s] / RMS [m]" for p in parts) + " |",
+             "| --- | --- | " + " | ".join("---" for _ in parts) + " |"]
+    for t, row in zip(results["robust"], split, strict=True):
+        lines.append(f"| {t.seed} | {t.tests['wind']['airtime_s']:.1f} | " + " | ".join(
+            f"{row[p]['airtime_s']:.1f} / {row[p]['altitude_rmse_m']:.3f}" for p in parts)
+            + " |")
+    lines += ["", "### What any controller could do in this wind: an ideal altitude hold", "",
              f"The dragonfly's climb is bounded. In free flight, with no controller, the best "
              f"constant strokes of the {1e3 * thin['wing_thickness_m']:g} mm wings that keep the "
              f"body upright (fore pair {up['fore'][0]:g} rad amplitude, {up['fore'][1]:g} rad "
@@ -569,7 +611,7 @@ def summary(results: dict) -> dict:
                           for k, r in t.tests.items()}}
 
     return {"seconds": results["seconds"], "reserve": results["reserve"],
-            "ideal": results["ideal"],
+            "ideal": results["ideal"], "robust_split": results["robust_split"],
             **{p: [flat(t) for t in results[p]]
                for p in ("robust", "station", "robust_latest_mean")},
             "ablation": {k: flat(t) for k, t in results["ablation"].items()},
