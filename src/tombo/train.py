@@ -181,8 +181,6 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
                 cache.keep(result, genomes)
             fitness = variation.aggregate(task.fitness(result), plan, config)
             state = opt.tell(state, genomes, fitness)
-            rows.append(_metrics_row(g + 1, fitness, result, plan,
-                                     time.perf_counter() - wall0))
             previous_best = best_fitness
             keep = config["episode"]["keep"]
             if keep == "latest":  # fitness of this generation's flights
@@ -211,6 +209,9 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
                     best_genome, best_fitness = opt.center(state), row.score
                     improved = True
                 validation.write_csv(run, np.array(checks))
+            # (after the validation: the wall time counts it)
+            rows.append(_metrics_row(g + 1, fitness, result, plan,
+                                     time.perf_counter() - wall0))
             if improved:  # before the checkpoint: a resume rewrites it
                 runs.save_controller(run / "best.npz", best_genome, text, fitness=best_fitness,
                                      generation=g + 1)
