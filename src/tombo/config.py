@@ -134,7 +134,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         # the kept controller is CMA-ES's mean with the best score on fixed validation flights
         # (tombo.validation): every generation flies other conditions, so no single
         # generation's best is a fair pick, and the mean drifts (one run's means of generations
-        # 80-100 held 10 m to 0.11-0.42 m RMS in still air; its last one: 0.33 m)
+        # 80-100, flown 60 s in still air, held 10 m to 0.11-0.42 m RMS; its last one held
+        # 0.33 m in the 300 s test, the validated one 0.20 m: report section 7)
         "episode": {"seconds": 15.0, "evaluations": 2, "aggregate": "mean",
                     "keep": "validated"},
         "start": {"altitude_jitter": 1.0, "tilt": 0.3, "yaw": 3.14159, "speed": 0.5,
