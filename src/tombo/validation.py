@@ -79,7 +79,6 @@ class Validator:
                    .generate_state(1)[0])
         self.config = config
         self.seed = seed
-        self.model = model
         self.spec = cfg.network_spec(config)
         self.task = cfg.task(config)
         self.ranges = wings.command_ranges(model)
