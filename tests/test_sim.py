@@ -132,7 +132,8 @@ def test_a_failing_individual_is_named_and_the_others_go_on(model):
     np.testing.assert_array_equal(r.altitude[keep], clean.altitude[keep])
 
 
-def test_an_exploding_state_is_caught(model):
+def test_an_exploding_state_is_caught(model, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     ev = sim.Evaluator(model, 3, threads=2)
     original = ev.reset
 
@@ -142,7 +143,9 @@ def test_an_exploding_state_is_caught(model):
     ev.reset = reset_with_a_bad_one
     r = ev.run(wings.constant(model, 30, 1.0, 1.4), 0.1)
     assert r.failed.tolist() == [False, True, False]
-    assert r.failures[0].index == 1
+    assert r.failures[0].index == 1 and "MuJoCo warning" in r.failures[0].message
+    # tombo's plugin library quiets MuJoCo's default handler: no MUJOCO_LOG.TXT in the cwd
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
 
 
 def test_trajectory_round_trip(tmp_path, model):

@@ -31,6 +31,11 @@ State (``plugin_state``, 3 numbers): the seed's low and high 32 bits and a step 
 A bad config value, or MuJoCo's own fluid model switched on beside the plugin, is an error that
 names the key: ``ValueError`` when the model compiles, ``mujoco.FatalError`` when an ``MjData`` is
 made (e.g. after ``model.opt.density`` was changed). ``AirConfig`` checks the same in Python.
+
+Loading the library also installs a MuJoCo warning handler that drops the message, unless the
+program has set ``mju_user_warning`` itself: the default one appends every diverging
+simulation's warning to MUJOCO_LOG.TXT in the working directory. tombo marks those simulations
+failed from MuJoCo's warning counters (``mjData.warning``), which count either way.
 """
 
 from __future__ import annotations
