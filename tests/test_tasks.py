@@ -63,16 +63,38 @@ def test_tolerance_is_where_the_altitude_term_halves():
     seed = tasks.make("hover").terms(r)["altitude"]
     np.testing.assert_allclose(seed, [225 * (1 + 1 / 1.09 + 1 / 1.36)])
     horizontal = [[[0.0, 0.0], [0.3, 0.0], [0.0, 0.6]]]
-    station = tasks.make("station", tolerance=0.3).terms(_result([[10.0] * 3], [[0.0] * 3],
-                                                               horizontal=horizontal))
+    sharp = tasks.make("station", tolerance=0.3, position_tolerance=0.3)
+    station = sharp.terms(_result([[10.0] * 3], [[0.0] * 3], horizontal=horizontal))
     np.testing.assert_allclose(station["position"], [225 * (1 + 1 / 2 + 1 / 5)])
     # 0.3 m below and 0.3 m aside: 0.3 sqrt(2) m from the point, 1 / (2 + 1)
     off = _result([[9.7]], [[0.0]], horizontal=[[[0.3, 0.0]]])
-    np.testing.assert_allclose(tasks.make("station", tolerance=0.3).terms(off)["position"],
-                               [225 / 3])
+    np.testing.assert_allclose(sharp.terms(off)["position"], [225 / 3])
+    # a horizontal tolerance of its own: 2 m aside halves the term, 0.3 m below too, both: 1/3
+    wide = tasks.make("station", tolerance=0.3, position_tolerance=2.0)
+    r = _result([[10.0, 9.7, 9.7]], [[0.0] * 3], horizontal=[[[2.0, 0.0], [0.0, 0.0],
+                                                              [0.0, -2.0]]])
+    np.testing.assert_allclose(wide.terms(r)["position"], [225 * (1 / 2 + 1 / 2 + 1 / 3)])
+    np.testing.assert_allclose(wide.terms(r)["altitude"], [225 * (1 + 1 / 2 + 1 / 2)])
     for bad in (0.0, -1.0, float("nan")):
         with pytest.raises(ValueError, match="tolerance must be a positive number"):
             tasks.make("hover", tolerance=bad)
+        with pytest.raises(ValueError, match="position_tolerance must be a"):
+            tasks.make("station", position_tolerance=bad)
+
+
+def test_the_upright_gate_pays_the_altitude_only_while_upright():
+    altitude = [[10.0, 11.0, 10.0, 10.0], [10.0] * 4]
+    up = [[1.0, 0.5, -1.0, 0.0], [1.0] * 4]
+    gated = tasks.make("hover", upright_gate=True).terms(_result(altitude, up))
+    np.testing.assert_allclose(gated["altitude"], [225 * (1 + 0.5 / 2 + 0 + 0), 225 * 4])
+    np.testing.assert_allclose(gated["upright"], [2 * 0.5, 2 * 4])
+    plain = tasks.make("hover").terms(_result(altitude, up))
+    np.testing.assert_allclose(plain["altitude"], [225 * (1 + 1 / 2 + 1 + 1), 225 * 4])
+    # station: the point's term too (here 1 m aside, at the seed's 1 m tolerances: 1/2)
+    r = _result([[10.0, 10.0]], [[0.5, -0.5]], horizontal=[[[1.0, 0.0], [1.0, 0.0]]])
+    station = tasks.make("station", upright_gate=True).terms(r)
+    np.testing.assert_allclose(station["position"], [225 * 0.5 / 2])
+    np.testing.assert_allclose(station["altitude"], [225 * 0.5])
 
 
 def test_failed_individuals_score_the_worst():

@@ -78,6 +78,19 @@ def test_curriculum_is_still_air_then_a_ramp():
     assert variation.at_generation(cfg.load(), 0) is not None
 
 
+def test_curriculum_can_ramp_the_point_in_with_the_wind():
+    config = cfg.load(preset="station", overrides={"curriculum.ramp_position": True})
+    c, w3 = config["curriculum"], config["task"]["w3"]
+    assert cfg.task(variation.at_generation(config, 0)).w3 == 0.0  # still air: hover first
+    mid = variation.at_generation(config, c["wind_from"] + c["ramp_generations"] // 2 - 1)
+    assert cfg.task(mid).w3 == pytest.approx(w3 * mid["wind"]["turbulence_scale"])
+    assert variation.at_generation(config, c["wind_from"] + c["ramp_generations"]) is config
+    off = cfg.load(preset="station", overrides={"curriculum.ramp_position": False})
+    assert variation.at_generation(off, 0)["task"]["w3"] == w3
+    with pytest.raises(cfg.ConfigError, match="ramp_position"):
+        cfg.load(overrides={"curriculum.ramp_position": 1})
+
+
 def test_per_simulation_winds_follow_their_draws():
     rng = np.random.default_rng(1)
     draws = draw_winds(rng, 3, speed=(1.0, 2.0), directions_deg=(90.0, 90.0), gust=3.0,

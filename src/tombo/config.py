@@ -64,9 +64,14 @@ DEFAULTS: dict[str, Any] = {
         "w1": 225.0,  # seed §4.2
         "w2": 2.0,  # seed §4.2
         "tolerance": 1.0,  # seed §4.2: Eq. 2's altitude term halves 1 m off; smaller: sharper
+        # beyond the seed: the altitude (and point) term counts only as much as the body is
+        # upright, max(0, body up . world up), at each step (tombo.tasks.hover)
+        "upright_gate": False,
         "w3": 225.0,  # station: the weight of the distance-to-the-point term (as w1)
         "target_x": 0.0,  # station: the point to hold [m] (the start is above the origin)
         "target_y": 0.0,
+        # station: the point's term halves this far off horizontally (vertically: tolerance)
+        "position_tolerance": 1.0,
     },
     "network": {
         "outputs": 12,  # seed §3.2: 12 (per wing) or 6 (per pair)
@@ -114,6 +119,9 @@ DEFAULTS: dict[str, Any] = {
         # wind ramps up over ramp_generations; both 0: none
         "wind_from": 0,
         "ramp_generations": 0,
+        # station: the point's weight w3 ramps in with the wind (0 before wind_from), so that
+        # the still-air generations learn to hover first; false: the full w3 throughout
+        "ramp_position": False,
     },
     "ga": {},  # filled from the optimizers' parameters below
     "cmaes": {},
@@ -144,8 +152,11 @@ PRESETS: dict[str, dict[str, Any]] = {
         # 46 % of the mass and the body recoils from every stroke, so that strokes lifting 2.8x
         # the weight with the body held climb 0.47 m/s at best; 0.5 mm: 2.1 m/s (report §7)
         "model": {"wing_thickness": 0.0005},
-        # Eq. 2's altitude term halves 0.3 m off (the seed's: 1 m), the target's precision
-        "task": {"tolerance": 0.3},
+        # Eq. 2's altitude term halves 0.3 m off (the seed's: 1 m), the target's precision, and
+        # counts only as much as the body is upright: under the seed's terms controllers
+        # tumble through 10 m (seed 0, 100 generations, the 300 s still-air test: 11 % of it
+        # upside down, 10 m RMS drift; gated: 1 %, 2 m; report section 7 has the ablation)
+        "task": {"tolerance": 0.3, "upright_gate": True},
         # the altitude error input took 15 s still-air training from 50,000 to 338,500 of
         # 340,500; the airspeed (not the ground speed) so that a steady wind looks like still
         # air; velocities filtered over 50 ms (2 strokes); a zero network near hover
@@ -155,8 +166,14 @@ PRESETS: dict[str, dict[str, Any]] = {
                  "random_directions": [-135.0, 135.0], "random_gust": 3.0},
     },
 }
+# station keeping: the robust preset with the point's term (halving 1 m off horizontally, the
+# seed's tolerance) ramped in with the wind, so that the still-air generations learn to hover
+# as the robust ones do (with the full term from the start, seed 0's mean airtime in them
+# stayed below 10.5 of 15 s; ramped in, it reached 15 s)
 PRESETS["station"] = {**PRESETS["robust"],
-                      "task": {**PRESETS["robust"]["task"], "name": "station"},
+                      "task": {**PRESETS["robust"]["task"], "name": "station",
+                               "position_tolerance": 1.0},
+                      "curriculum": {**PRESETS["robust"]["curriculum"], "ramp_position": True},
                       "network": {**PRESETS["robust"]["network"], "observations": "station"}}
 
 CHOICES = {

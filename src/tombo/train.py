@@ -179,7 +179,8 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
             if cache is not None:
                 cache.fill(result, genomes, known)
                 cache.keep(result, genomes)
-            fitness = variation.aggregate(task.fitness(result), plan, config)
+            fitness = variation.aggregate((task if now is config else cfg.task(now))
+                                          .fitness(result), plan, config)
             state = opt.tell(state, genomes, fitness)
             previous_best = best_fitness
             keep = config["episode"]["keep"]

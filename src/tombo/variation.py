@@ -21,6 +21,8 @@ Curriculum (``curriculum.wind_from`` = W, ``curriculum.ramp_generations`` = R): 
 the wind (turbulence intensity, random steady wind speeds, random gust; the config's own steady
 wind and gust too), so that the first generations learn to fly at all before they learn to fly
 in wind. The start variation applies from the first generation. W = R = 0: no curriculum.
+With ``curriculum.ramp_position`` (station keeping) the task's point weight w3 ramps in by the
+same fraction: the still-air generations learn to hover, then to hold the point as the wind comes.
 """
 
 from __future__ import annotations
@@ -89,6 +91,9 @@ def at_generation(config: dict, generation: int) -> dict:
         float(generation >= start)
     if f >= 1.0:
         return config
+    out = dict(config)
+    if c["ramp_position"] and "w3" in config["task"]:
+        out["task"] = {**config["task"], "w3": config["task"]["w3"] * f}
     w = dict(config["wind"])
     w["random_speed"] = [v * f for v in w["random_speed"]]
     w["random_gust"] *= f
@@ -99,7 +104,8 @@ def at_generation(config: dict, generation: int) -> dict:
         w["turbulence"] = "none"
     else:
         w["turbulence_scale"] = f
-    return {**config, "wind": w}
+    out["wind"] = w
+    return out
 
 
 def varied(config: dict) -> bool:

@@ -55,6 +55,7 @@ ABLATION = {
     "ground speed instead of airspeed": {"network.observations": "velocity"},
     "no velocity filter": {"network.velocity_filter": 0.0},
     "the seed's 1 m tolerance": {"task.tolerance": 1.0},
+    "no upright gate (the seed's Eq. 2 terms)": {"task.upright_gate": False},
     "no wind in training": {"wind.turbulence": "none", "wind.random_speed": [0.0, 0.0],
                             "wind.random_gust": 0.0},
     # one knob added instead: a steady vertical wind per flight, so that training meets
@@ -365,16 +366,23 @@ def passed(t: Tested, condition: str, seconds: float) -> bool:
     return r["airtime_s"] >= seconds - 1e-6 and r["altitude_rmse_m"] <= TARGET_RMSE_M
 
 
-def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
-    seconds = results["seconds"]
+def _trained(t: Tested) -> dict:
+    """The config a tested run was trained with (its config.toml)."""
     from tombo import config as cfg
 
-    robust = cfg.load(path=results["robust"][0].run / "config.toml")  # what was trained
+    return cfg.load(path=t.run / "config.toml")
+
+
+def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
+    seconds = results["seconds"]
+    robust = _trained(results["robust"][0])
     f, a, t = robust["network"]["trim"]
     trim = f"{f:g} Hz, {a:g} rad, {t:g} rad twist"
     tolerance = robust["task"]["tolerance"]
     wing_mm = 1e3 * robust["model"]["wing_thickness"]
     filter_ms = 1e3 * robust["network"]["velocity_filter"]
+    gated = " and counts at each step only as much as the body is upright" \
+        if robust["task"]["upright_gate"] else ""
     lines = [f"## 7. Beyond the paper: flight that stays up, in wind - {wall_s / 60:.0f} min", "",
              "The seed's best dragonfly fell after about 90 s and its wind experiment never ran. "
              "Two presets go beyond it (`tombo train --preset robust`, `--preset station`): "
@@ -385,7 +393,8 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
              "sees its ground speed and the way back to the point instead of the airspeed), a "
              "trim for "
              f"the outputs (a zero network commands {trim}), an altitude term that halves "
-             f"{tolerance:g} m off (the seed's: 1 m), wings {wing_mm:g} mm thick instead of "
+             f"{tolerance:g} m off (the seed's: 1 m){gated}, wings {wing_mm:g} mm thick "
+             "instead of "
              f"{1e3 * PAPER_WING_THICKNESS:g} mm (\"Why\" below), "
              "CMA-ES, and as the kept controller the CMA-ES mean that scores best on fixed "
              "validation flights. Every controller is "
@@ -394,10 +403,19 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
              f"to 135 degrees, moderate Dryden turbulence and a {TEST_GUST:g} m/s 1 - cosine "
              f"gust across it at {min(TEST_GUST_AT, seconds / 2):g} s), with test seeds not "
              "used in training.", ""]
-    for preset, what in (("robust", "hover (the seed's Eq. 2)"),
-                         ("station", "station keeping (Eq. 2 plus the distance to the point)")):
+    eq2 = "Eq. 2, upright-gated" if robust["task"]["upright_gate"] else "the seed's Eq. 2"
+    for preset, what in (("robust", f"hover ({eq2})"),
+                         ("station", f"station keeping ({eq2}, plus the distance to the point)")):
         rows = results[preset]
-        lines += [f"### `{preset}`: {what}", "",
+        lines += [f"### `{preset}`: {what}", ""]
+        if preset == "station":
+            task, ramp = _trained(rows[0])["task"], _trained(rows[0])["curriculum"]
+            lines += [f"The point's term halves {task['position_tolerance']:g} m off "
+                      f"horizontally ({task['tolerance']:g} m vertically)" +
+                      (" and ramps in with the wind (`curriculum.ramp_position`): the "
+                       "still-air generations learn to hover, as the robust ones do"
+                       if ramp["ramp_position"] else "") + ".", ""]
+        lines += [
                   "| training seed | training wall [s] | condition | airtime [s] | altitude RMS "
                   "[m] | altitude max [m] | drift RMS [m] | drift max [m] | upside down "
                   "[% of airtime] | target met |",
@@ -493,9 +511,14 @@ def _reserve_lines(results: dict) -> list[str]:
                   f"in {c} between {min(v):.0f} and {max(v):.0f} % of the airtime (median "
                   f"{float(np.median(v)):.0f} %)" for c, v in share.items()) +
               " was spent with the body upside down, with its strokes pushing it towards the "
-              "ground. Eq. 2 weighs uprightness with w2 = 2 against w1 = 225 for the altitude; "
-              "simply raising w2 is no cure, as a dragonfly landed upright (the episode holds "
-              "its landing state) then scores the upright term for the rest of the episode. "
+              "ground. Eq. 2 weighs uprightness with w2 = 2 against w1 = 225 for the altitude, "
+              "so that tumbling through 10 m scores nearly as well as hovering there; simply "
+              "raising w2 is no cure, as a dragonfly landed upright (the episode holds its "
+              "landing state) then scores the upright term for the rest of the episode. "
+              + ("The presets therefore let the altitude term count at each step only as much "
+                 "as the body is upright (`task.upright_gate`, a factor max(0, body up . world "
+                 "up)); the ablation's row without it has the seed's terms. "
+                 if _trained(results["robust"][0])["task"]["upright_gate"] else "") +
               "Which part of the wind brings the flights down, and what the climb allows, "
               "follow.")
     return [*lines, "", text, "", tumble, ""]

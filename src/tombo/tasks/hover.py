@@ -15,6 +15,13 @@ altitude    1 / ((dis_i / tol)^2 + 1)                              w1 = 225, tol
 upright     YDot_i = body up . world up                            w2 = 2
 ==========  =====================================================  =============
 
+With ``upright_gate`` (beyond the seed) the altitude term counts at each step only as much as
+the body is upright: w1 max(0, YDot_i) / ((dis_i / tol)^2 + 1). Under Eq. 2 a controller that
+tumbles through 10 m scores nearly as well as one that hovers upright (w2 = 2 against
+w1 = 225), and raising w2 instead would pay a dragonfly that landed upright (the episode holds
+its landing state) for the rest of the episode; the gate pays uprightness only where the
+altitude is held.
+
 A failed simulation (non-finite, MuJoCo warning) scores ``-inf``: the worst.
 """
 
@@ -38,6 +45,7 @@ class HoverTask:
     w1: float = W1
     w2: float = W2
     tolerance: float = TOLERANCE
+    upright_gate: bool = False
 
     def __post_init__(self):
         for key in ("target_altitude", "w1", "w2"):
@@ -54,7 +62,8 @@ class HoverTask:
         """Each weighted term, summed over the episode's control steps, (P,) each."""
         dis = (result.altitude - self.target_altitude) / self.tolerance
         return {
-            "altitude": self.w1 * np.sum(1.0 / (dis * dis + 1.0), axis=1),
+            "altitude": self.w1 * np.sum(gate(result, self.upright_gate) / (dis * dis + 1.0),
+                                         axis=1),
             "upright": self.w2 * np.sum(result.up_dot, axis=1),
         }
 
@@ -67,9 +76,14 @@ class HoverTask:
         return flight_metrics(result, self.target_altitude)
 
 
-def check_tolerance(tolerance: float) -> None:
+def gate(result, on: bool):
+    """The upright gate's factor per control step, max(0, YDot_i) (P, T); 1 when off."""
+    return np.maximum(result.up_dot, 0.0) if on else 1.0
+
+
+def check_tolerance(tolerance: float, name: str = "tolerance") -> None:
     if not (np.isfinite(tolerance) and tolerance > 0):
-        raise ValueError(f"task tolerance must be a positive number of metres, got {tolerance!r}")
+        raise ValueError(f"task {name} must be a positive number of metres, got {tolerance!r}")
 
 
 def flight_metrics(result, target_altitude: float,

@@ -3,10 +3,13 @@
     value = sum over control steps i of
             ( w1 / ((dz_i / tol)^2 + 1) + w3 / ((d_i / tol)^2 + 1) + w2 * YDot_i )
 
-with dz_i the altitude minus the target altitude, d_i the distance (in 3D) from the target
-point (target_x, target_y, target_altitude) and YDot_i = body up . world up, all after control
-step i: the seed's Eq. 2 with a term for the point of the same long-tailed shape (1 at the
-point, half at ``tol`` off; the seed's 1 m by default, as in ``tombo.tasks.hover``). A
+with dz_i the altitude minus the target altitude, d_i the distance from the target point
+(target_x, target_y, target_altitude) and YDot_i = body up . world up, all after control
+step i: the seed's Eq. 2 with a term for the point of the same long-tailed shape. The distance
+is measured in tolerances, ``tol_h`` (``position_tolerance``) horizontally and ``tol`` (the
+altitude term's, the seed's 1 m by default as in ``tombo.tasks.hover``) vertically:
+(d_i / tol)^2 stands for (dh_i / tol_h)^2 + (dz_i / tol)^2, so that the term is 1 at the
+point and half ``tol_h`` off it at the target altitude. A
 dragonfly that drifts with the wind keeps the altitude term but loses the point's. The point's
 term measures the distance in 3D, not only the horizontal one: an episode holds a landed
 dragonfly's state, and a horizontal term would pay one that dropped straight onto the ground
@@ -16,11 +19,13 @@ below the point as if it hovered there (found when every station controller fell
 term        per control step                                       weight
 ==========  =====================================================  ==================
 altitude    1 / ((dz_i / tol)^2 + 1)                               w1 = 225 (seed's)
-position    1 / ((d_i / tol)^2 + 1)                                w3 = 225
+position    1 / ((dh_i / tol_h)^2 + (dz_i / tol)^2 + 1)             w3 = 225
 upright     YDot_i                                                 w2 = 2 (seed's)
 ==========  =====================================================  ==================
 
-A failed simulation scores ``-inf``. Its controllers want the ``station`` observations (the
+With ``upright_gate`` both the altitude and the position term count at each step only as much
+as the body is upright, max(0, YDot_i) (``tombo.tasks.hover``). A failed simulation scores
+``-inf``. Its controllers want the ``station`` observations (the
 target's offset in the heading frame, ``tombo.observations``).
 """
 
@@ -30,7 +35,15 @@ import dataclasses
 
 import numpy as np
 
-from tombo.tasks.hover import TARGET_ALTITUDE, TOLERANCE, W1, W2, check_tolerance, flight_metrics
+from tombo.tasks.hover import (
+    TARGET_ALTITUDE,
+    TOLERANCE,
+    W1,
+    W2,
+    check_tolerance,
+    flight_metrics,
+    gate,
+)
 
 W3 = 225.0  # the horizontal term weighs as the altitude term (w1)
 
@@ -45,12 +58,15 @@ class StationTask:
     w2: float = W2
     w3: float = W3
     tolerance: float = TOLERANCE
+    position_tolerance: float = TOLERANCE
+    upright_gate: bool = False
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
             if not np.isfinite(getattr(self, f.name)):
                 raise ValueError(f"task {f.name} must be a finite number")
         check_tolerance(self.tolerance)
+        check_tolerance(self.position_tolerance, "position_tolerance")
 
     @property
     def target(self) -> tuple[float, float, float]:
@@ -60,10 +76,11 @@ class StationTask:
         """Each weighted term, summed over the episode's control steps, (P,) each."""
         dz = (result.altitude - self.target_altitude) / self.tolerance
         dh2 = ((result.horizontal - np.array([self.target_x, self.target_y])) ** 2).sum(axis=2)
-        d2 = dh2 / self.tolerance**2 + dz * dz  # the 3D distance's square, in tolerances
+        d2 = dh2 / self.position_tolerance**2 + dz * dz  # the distance's square, in tolerances
+        g = gate(result, self.upright_gate)
         return {
-            "altitude": self.w1 * np.sum(1.0 / (dz * dz + 1.0), axis=1),
-            "position": self.w3 * np.sum(1.0 / (d2 + 1.0), axis=1),
+            "altitude": self.w1 * np.sum(g / (dz * dz + 1.0), axis=1),
+            "position": self.w3 * np.sum(g / (d2 + 1.0), axis=1),
             "upright": self.w2 * np.sum(result.up_dot, axis=1),
         }
 
