@@ -6,6 +6,8 @@ import sys
 
 import pytest
 
+from tombo import config as cfg
+
 pytest.importorskip("matplotlib")
 
 
@@ -50,6 +52,10 @@ def test_reproduce_only_beyond(tmp_path):
         assert f"(figures/{preset}_wind_path.png)" in report
     assert "drift RMS" in report and "still air" in report and "| wind |" in report
     assert "### The kept controller: validated, or the last mean" in report
+    assert "### The upright gate" in report and "| gated: still air |" in report
+    assert len(list((out / "runs").glob("robust-gated-seed*"))) == 2
+    gated = cfg.load(path=next((out / "runs").glob("robust-gated-seed*")) / "config.toml")
+    assert gated["task"]["upright_gate"] and gated["task"]["name"] == "hover"
     assert "(free, upright)" in report and "(slider)" in report  # the ideal hold's climbs
     for run in (out / "runs").glob("robust-seed*"):  # each run validated its means
         assert (run / "validation.csv").exists() and (run / "mean_latest.npz").exists()

@@ -152,11 +152,11 @@ PRESETS: dict[str, dict[str, Any]] = {
         # 46 % of the mass and the body recoils from every stroke, so that strokes lifting 2.8x
         # the weight with the body held climb 0.47 m/s at best; 0.5 mm: 2.1 m/s (report §7)
         "model": {"wing_thickness": 0.0005},
-        # Eq. 2's altitude term halves 0.3 m off (the seed's: 1 m), the target's precision, and
-        # counts only as much as the body is upright: under the seed's terms controllers
-        # tumble through 10 m (seed 0, 100 generations, the 300 s still-air test: 11 % of it
-        # upside down, 10 m RMS drift; gated: 1 %, 2 m; report section 7 has the ablation)
-        "task": {"tolerance": 0.3, "upright_gate": True},
+        # Eq. 2's altitude term halves 0.3 m off (the seed's: 1 m), the target's precision.
+        # Not gated by uprightness (task.upright_gate): over 5 seeds the gate cut the time spent
+        # upside down in the 300 s still-air test from 0-11 % to 0-1 %, but held 10 m within
+        # 0.3 m RMS in 3 of 5 (ungated: 5 of 5; report section 7)
+        "task": {"tolerance": 0.3},
         # the altitude error input took 15 s still-air training from 50,000 to 338,500 of
         # 340,500; the airspeed (not the ground speed) so that a steady wind looks like still
         # air; velocities filtered over 50 ms (2 strokes); a zero network near hover
@@ -169,10 +169,10 @@ PRESETS: dict[str, dict[str, Any]] = {
 # station keeping: the robust preset with the point's term (halving 1 m off horizontally, the
 # seed's tolerance) ramped in with the wind, so that the still-air generations learn to hover
 # as the robust ones do (with the full term from the start, seed 0's mean airtime in them
-# stayed below 10.5 of 15 s; ramped in, it reached 15 s)
+# stayed below 10.5 of 15 s; ramped in, it reached 15 s), both terms gated by uprightness
 PRESETS["station"] = {**PRESETS["robust"],
                       "task": {**PRESETS["robust"]["task"], "name": "station",
-                               "position_tolerance": 1.0},
+                               "position_tolerance": 1.0, "upright_gate": True},
                       "curriculum": {**PRESETS["robust"]["curriculum"], "ramp_position": True},
                       "network": {**PRESETS["robust"]["network"], "observations": "station"}}
 

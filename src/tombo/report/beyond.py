@@ -47,6 +47,9 @@ ABLATION_GENERATIONS = 70
 
 PAPER_WING_THICKNESS = ModelConfig.wing_thickness  # [m] the default: the paper presets' wings
 
+# the robust preset with the upright gate (tombo.tasks.hover), trained with every training seed
+GATED = {"task.upright_gate": True}
+
 # the robust preset with one knob removed (config overrides)
 ABLATION = {
     # with the near-hover trim of the 2 mm wings (the thin wings' trim sinks on them)
@@ -55,7 +58,6 @@ ABLATION = {
     "ground speed instead of airspeed": {"network.observations": "velocity"},
     "no velocity filter": {"network.velocity_filter": 0.0},
     "the seed's 1 m tolerance": {"task.tolerance": 1.0},
-    "no upright gate (the seed's Eq. 2 terms)": {"task.upright_gate": False},
     "no wind in training": {"wind.turbulence": "none", "wind.random_speed": [0.0, 0.0],
                             "wind.random_gust": 0.0},
     # one knob added instead: a steady vertical wind per flight, so that training meets
@@ -307,6 +309,8 @@ def run(rep, quick: bool) -> dict:
     for preset in ("robust", "station"):
         rep.log(f"  {preset}: {len(seeds)} training seeds")
         out[preset] = [one(preset, preset, s, {}) for s in seeds]
+    rep.log(f"  robust with the upright gate: {len(seeds)} training seeds")
+    out["robust_gated"] = [one("robust-gated", "robust", s, GATED) for s in seeds]
     # which part of the wind brings them down: the robust controllers in each part alone
     out["robust_split"] = []
     for t in out["robust"]:
@@ -381,8 +385,6 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
     tolerance = robust["task"]["tolerance"]
     wing_mm = 1e3 * robust["model"]["wing_thickness"]
     filter_ms = 1e3 * robust["network"]["velocity_filter"]
-    gated = " and counts at each step only as much as the body is upright" \
-        if robust["task"]["upright_gate"] else ""
     lines = [f"## 7. Beyond the paper: flight that stays up, in wind - {wall_s / 60:.0f} min", "",
              "The seed's best dragonfly fell after about 90 s and its wind experiment never ran. "
              "Two presets go beyond it (`tombo train --preset robust`, `--preset station`): "
@@ -393,7 +395,7 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
              "sees its ground speed and the way back to the point instead of the airspeed), a "
              "trim for "
              f"the outputs (a zero network commands {trim}), an altitude term that halves "
-             f"{tolerance:g} m off (the seed's: 1 m){gated}, wings {wing_mm:g} mm thick "
+             f"{tolerance:g} m off (the seed's: 1 m), wings {wing_mm:g} mm thick "
              "instead of "
              f"{1e3 * PAPER_WING_THICKNESS:g} mm (\"Why\" below), "
              "CMA-ES, and as the kept controller the CMA-ES mean that scores best on fixed "
@@ -403,18 +405,21 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
              f"to 135 degrees, moderate Dryden turbulence and a {TEST_GUST:g} m/s 1 - cosine "
              f"gust across it at {min(TEST_GUST_AT, seconds / 2):g} s), with test seeds not "
              "used in training.", ""]
-    eq2 = "Eq. 2, upright-gated" if robust["task"]["upright_gate"] else "the seed's Eq. 2"
-    for preset, what in (("robust", f"hover ({eq2})"),
-                         ("station", f"station keeping ({eq2}, plus the distance to the point)")):
+    for preset, what in (("robust", "hover (the seed's Eq. 2)"),
+                         ("station", "station keeping (Eq. 2 plus the distance to the point)")):
         rows = results[preset]
-        lines += [f"### `{preset}`: {what}", ""]
+        trained = _trained(rows[0])
+        gated = trained["task"]["upright_gate"]
+        lines += [f"### `{preset}`: {what}" + (", upright-gated" if gated else ""), ""]
         if preset == "station":
-            task, ramp = _trained(rows[0])["task"], _trained(rows[0])["curriculum"]
+            task, ramp = trained["task"], trained["curriculum"]
             lines += [f"The point's term halves {task['position_tolerance']:g} m off "
                       f"horizontally ({task['tolerance']:g} m vertically)" +
-                      (" and ramps in with the wind (`curriculum.ramp_position`): the "
-                       "still-air generations learn to hover, as the robust ones do"
-                       if ramp["ramp_position"] else "") + ".", ""]
+                      (", ramps in with the wind (`curriculum.ramp_position`: the still-air "
+                       "generations learn to hover, as the robust ones do)"
+                       if ramp["ramp_position"] else "") +
+                      (", and both terms count at each step only as much as the body is "
+                       "upright (`task.upright_gate`, below)" if gated else "") + ".", ""]
         lines += [
                   "| training seed | training wall [s] | condition | airtime [s] | altitude RMS "
                   "[m] | altitude max [m] | drift RMS [m] | drift max [m] | upside down "
@@ -441,6 +446,7 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
         lines += ["", f"![{preset} training]({_rel(figs[preset + '_fitness'], out)})",
                   "", f"![{preset} in wind]({_rel(figs[preset + '_path'], out)})", ""]
     lines += _kept_lines(results)
+    lines += _gate_lines(results)
     at = results["ablation_generations"]
     lines += _reserve_lines(results)
     lines += _ideal_lines(results)
@@ -503,8 +509,8 @@ def _reserve_lines(results: dict) -> list[str]:
         "the dragonfly down whatever the controller does, for as long as it lasts. The shake "
         "is also why the velocity inputs are filtered: unfiltered, the climb-rate input is "
         "mostly the stroke.")
-    flights = [*results["robust"], *results["station"], *results["ablation"].values(),
-               results["ablation_base"]]
+    flights = [*results["robust"], *results["robust_gated"], *results["station"],
+               *results["ablation"].values(), results["ablation_base"]]
     share = {c: [100 * t.tests[c]["upside_down"] for t in flights] for c in flights[0].tests}
     tumble = ("How the flights end shows in the upside-down column: over all test flights of "
               "this section, " + "; ".join(
@@ -515,10 +521,8 @@ def _reserve_lines(results: dict) -> list[str]:
               "so that tumbling through 10 m scores nearly as well as hovering there; simply "
               "raising w2 is no cure, as a dragonfly landed upright (the episode holds its "
               "landing state) then scores the upright term for the rest of the episode. "
-              + ("The presets therefore let the altitude term count at each step only as much "
-                 "as the body is upright (`task.upright_gate`, a factor max(0, body up . world "
-                 "up)); the ablation's row without it has the seed's terms. "
-                 if _trained(results["robust"][0])["task"]["upright_gate"] else "") +
+              + "The upright gate (above) lets the altitude term count only as much as the "
+              "body is upright instead. " +
               "Which part of the wind brings the flights down, and what the climb allows, "
               "follow.")
     return [*lines, "", text, "", tumble, ""]
@@ -545,6 +549,39 @@ def _kept_lines(results: dict) -> list[str]:
          for rows in (robust, results["robust_latest_mean"])]
     lines += ["", f"Still air target (the whole test within {TARGET_RMSE_M} m): {n[0]} of "
               f"{len(robust)} validated, {n[1]} of {len(robust)} with the last mean.", ""]
+    return lines
+
+
+def _gate_lines(results: dict) -> list[str]:
+    """The robust preset against the same with the upright gate, every training seed."""
+    seconds = results["seconds"]
+    plain, gated = results["robust"], results["robust_gated"]
+
+    def cell(r: dict) -> str:
+        return (f"{r['airtime_s']:.1f} / {r['altitude_rmse_m']:.3f} / "
+                f"{100 * r['upside_down']:.0f}")
+
+    lines = ["### The upright gate", "",
+             "Under Eq. 2 a controller that tumbles through 10 m scores nearly as well as one "
+             "that hovers upright. With `task.upright_gate` the altitude term counts at each "
+             "step only as much as the body is upright (a factor max(0, body up . world up)); "
+             "the robust preset with it, trained with the same seeds and flown in the same "
+             "tests (airtime [s] / altitude RMS [m] / upside down [% of airtime]):", "",
+             "| training seed | still air | wind | gated: still air | gated: wind |",
+             "| --- | --- | --- | --- | --- |"]
+    for t, g in zip(plain, gated, strict=True):
+        cells = [cell(r) for r in (t.tests["still air"], t.tests["wind"], g.tests["still air"],
+                                   g.tests["wind"])]
+        lines.append(f"| {t.seed} | " + " | ".join(cells) + " |")
+    n = [sum(passed(t, "still air", seconds) for t in rows) for rows in (plain, gated)]
+    up = [[100 * t.tests["still air"]["upside_down"] for t in rows] for rows in (plain, gated)]
+    lines += ["", f"Still air: the whole test within {TARGET_RMSE_M} m in {n[0]} of "
+              f"{len(plain)} seeds ungated, {n[1]} of {len(gated)} gated; upside down "
+              f"{min(up[0]):.0f}-{max(up[0]):.0f} % of the airtime ungated, "
+              f"{min(up[1]):.0f}-{max(up[1]):.0f} % gated. The robust preset "
+              + ("gates" if _trained(plain[0])["task"]["upright_gate"] else "does not gate")
+              + "; station keeping " + ("gates" if _trained(results["station"][0])["task"]
+                                        ["upright_gate"] else "does not") + ".", ""]
     return lines
 
 
@@ -636,7 +673,7 @@ def summary(results: dict) -> dict:
     return {"seconds": results["seconds"], "reserve": results["reserve"],
             "ideal": results["ideal"], "robust_split": results["robust_split"],
             **{p: [flat(t) for t in results[p]]
-               for p in ("robust", "station", "robust_latest_mean")},
+               for p in ("robust", "station", "robust_latest_mean", "robust_gated")},
             "ablation": {k: flat(t) for k, t in results["ablation"].items()},
             "ablation_base": flat(results["ablation_base"]),
             "ablation_generations": results["ablation_generations"]}
