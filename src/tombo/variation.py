@@ -92,7 +92,7 @@ def at_generation(config: dict, generation: int) -> dict:
     if f >= 1.0:
         return config
     out = dict(config)
-    if c["ramp_position"] and "w3" in config["task"]:
+    if c["ramp_position"]:
         out["task"] = {**config["task"], "w3": config["task"]["w3"] * f}
     w = dict(config["wind"])
     w["random_speed"] = [v * f for v in w["random_speed"]]

@@ -379,7 +379,8 @@ def _trained(t: Tested) -> dict:
 
 def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
     seconds = results["seconds"]
-    robust = _trained(results["robust"][0])
+    trained = {p: _trained(results[p][0]) for p in ("robust", "station")}  # what was trained
+    robust = trained["robust"]
     f, a, t = robust["network"]["trim"]
     trim = f"{f:g} Hz, {a:g} rad, {t:g} rad twist"
     tolerance = robust["task"]["tolerance"]
@@ -408,11 +409,10 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
     for preset, what in (("robust", "hover (the seed's Eq. 2)"),
                          ("station", "station keeping (Eq. 2 plus the distance to the point)")):
         rows = results[preset]
-        trained = _trained(rows[0])
-        gated = trained["task"]["upright_gate"]
+        gated = trained[preset]["task"]["upright_gate"]
         lines += [f"### `{preset}`: {what}" + (", upright-gated" if gated else ""), ""]
         if preset == "station":
-            task, ramp = trained["task"], trained["curriculum"]
+            task, ramp = trained[preset]["task"], trained[preset]["curriculum"]
             lines += [f"The point's term halves {task['position_tolerance']:g} m off "
                       f"horizontally ({task['tolerance']:g} m vertically)" +
                       (", ramps in with the wind (`curriculum.ramp_position`: the still-air "
@@ -446,7 +446,7 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
         lines += ["", f"![{preset} training]({_rel(figs[preset + '_fitness'], out)})",
                   "", f"![{preset} in wind]({_rel(figs[preset + '_path'], out)})", ""]
     lines += _kept_lines(results)
-    lines += _gate_lines(results)
+    lines += _gate_lines(results, trained)
     at = results["ablation_generations"]
     lines += _reserve_lines(results)
     lines += _ideal_lines(results)
@@ -552,8 +552,9 @@ def _kept_lines(results: dict) -> list[str]:
     return lines
 
 
-def _gate_lines(results: dict) -> list[str]:
-    """The robust preset against the same with the upright gate, every training seed."""
+def _gate_lines(results: dict, trained: dict) -> list[str]:
+    """The robust preset against the same with the upright gate, every training seed
+    (``trained``: each preset's config, as trained)."""
     seconds = results["seconds"]
     plain, gated = results["robust"], results["robust_gated"]
 
@@ -579,9 +580,10 @@ def _gate_lines(results: dict) -> list[str]:
               f"{len(plain)} seeds ungated, {n[1]} of {len(gated)} gated; upside down "
               f"{min(up[0]):.0f}-{max(up[0]):.0f} % of the airtime ungated, "
               f"{min(up[1]):.0f}-{max(up[1]):.0f} % gated. The robust preset "
-              + ("gates" if _trained(plain[0])["task"]["upright_gate"] else "does not gate")
-              + "; station keeping " + ("gates" if _trained(results["station"][0])["task"]
-                                        ["upright_gate"] else "does not") + ".", ""]
+              + ("gates" if trained["robust"]["task"]["upright_gate"] else "does not gate")
+              + "; station keeping "
+              + ("gates" if trained["station"]["task"]["upright_gate"] else "does not") + ".",
+              ""]
     return lines
 
 
