@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tombo import wings
-from tombo.controllers.ann import MLP, NetworkSpec
+from tombo.controllers.ann import MLP, NetworkSpec, transfer
 from tombo.model import build_model
 
 
@@ -56,3 +56,50 @@ def test_zero_network_commands_mid_range_and_six_outputs_pair_the_wings(ranges):
 def test_bad_genome_shape(ranges):
     with pytest.raises(ValueError, match="540"):
         MLP.from_genomes(np.zeros((3, 10)), NetworkSpec(), ranges)
+
+
+def test_transfer_moves_each_inputs_weights_to_its_name(ranges):
+    """A hover network (airspeed, 16 inputs) as a station network (airspeed_station, 18):
+    the same commands whatever the two new inputs read; a set lacking an input refuses."""
+    rng = np.random.default_rng(3)
+    hover = NetworkSpec(observations="airspeed", hidden=7, trim=(30.0, 0.9, 1.2))
+    station = NetworkSpec(observations="airspeed_station", hidden=7, trim=(30.0, 0.9, 1.2))
+    genome = rng.normal(size=hover.size)
+    moved = transfer(genome, hover, station)
+    assert moved.shape == (station.size,)
+    obs = rng.uniform(-1, 1, (4, 18))
+    np.testing.assert_allclose(MLP.from_genomes(moved[None], station, ranges)(obs),
+                               MLP.from_genomes(genome[None], hover, ranges)(obs[:, :16]),
+                               rtol=1e-12, atol=1e-12)
+    w1 = station.unpack(moved[None])[0][0]
+    assert not w1[16:].any()  # the new inputs start unheard
+    # and back: the station network reads target_forward, which airspeed lacks
+    with pytest.raises(ValueError, match="target_forward, target_left"):
+        transfer(moved, station, hover)
+    with pytest.raises(ValueError, match="forward_airspeed"):  # velocity: ground speed
+        transfer(genome, hover, NetworkSpec(observations="velocity", hidden=7,
+                                            trim=(30.0, 0.9, 1.2)))
+    with pytest.raises(ValueError, match="network hidden is 7, this config's 8"):
+        transfer(genome, hover, NetworkSpec(observations="airspeed", hidden=8,
+                                            trim=(30.0, 0.9, 1.2)))
+
+
+def test_steering_commands_a_capped_velocity_towards_the_point(ranges):
+    """The network reads its velocity less gain x the way back, at most steer_speed: the same
+    commands as the unsteered network shown those shifted inputs."""
+    rng = np.random.default_rng(4)
+    plain = NetworkSpec(observations="airspeed_station", hidden=5, trim=(30.0, 0.9, 1.2))
+    steered = NetworkSpec(observations="airspeed_station", hidden=5, trim=(30.0, 0.9, 1.2),
+                          steer_gain=0.6, steer_speed=1.0)
+    genome = rng.normal(size=(3, plain.size))
+    obs = rng.uniform(-1, 1, (3, 18))
+    obs[:, 16:18] = [[3.0, 4.0], [0.5, 0.0], [0.0, 0.0]]  # 5 m: capped; 0.5 m: 0.3 m/s; none
+    shifted = obs.copy()
+    shifted[:, 11:13] -= [[0.6, 0.8], [0.3, 0.0], [0.0, 0.0]]
+    np.testing.assert_allclose(MLP.from_genomes(genome, steered, ranges)(obs),
+                               MLP.from_genomes(genome, plain, ranges)(shifted),
+                               rtol=1e-12, atol=1e-12)
+    with pytest.raises(ValueError, match="steer_gain steers by the way back"):
+        NetworkSpec(observations="airspeed", steer_gain=0.6)
+    with pytest.raises(ValueError, match="steer_speed must be >= 0"):
+        NetworkSpec(observations="station", steer_gain=0.6, steer_speed=-1.0)

@@ -23,7 +23,8 @@ DOFS = np.array([6, 8, 10, 12])
 
 
 def test_sizes_and_names():
-    assert observations.SETS == {"seed": 9, "velocity": 16, "station": 18, "airspeed": 16}
+    assert observations.SETS == {"seed": 9, "velocity": 16, "station": 18, "airspeed": 16,
+                                 "airspeed_station": 18}
     assert len(observations.NAMES) == 18
     for name, n in observations.SETS.items():
         assert len(observations.names(name)) == n
@@ -116,6 +117,17 @@ def test_airspeed_set_sees_the_velocity_through_the_air():
     np.testing.assert_allclose(ground[11:13], [2.0, 0.0], atol=1e-12)  # (ignores the wind)
     still = observations.observe("airspeed", qpos, qvel, DOFS)[0]
     np.testing.assert_array_equal(still, ground)
+    # airspeed_station: the airspeed set, then the way back as in station
+    both = observations.observe("airspeed_station", qpos, qvel, DOFS, wind=wind,
+                                target=(4.0, 2.0, 10.0))[0]
+    station = observations.observe("station", qpos, qvel, DOFS, wind=wind,
+                                   target=(4.0, 2.0, 10.0))[0]
+    np.testing.assert_array_equal(both[:16], observations.observe(
+        "airspeed", qpos, qvel, DOFS, wind=wind, target=(4.0, 2.0, 10.0))[0])
+    np.testing.assert_array_equal(both[16:], station[16:])
+    np.testing.assert_allclose(both[16:], [2.0, -2.0], atol=1e-12)  # 4 m ahead (clipped), 2 right
+    assert observations.names("airspeed_station")[11:13] == ("forward_airspeed",
+                                                             "left_airspeed")
 
 
 @pytest.mark.parametrize("obs_set, same", [("airspeed", True), ("velocity", False)])

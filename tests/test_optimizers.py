@@ -112,6 +112,34 @@ def test_checkpoint_continues_bit_identically(name, k):
 
 
 @pytest.mark.parametrize("name", NAMES)
+def test_a_start_genome_begins_the_search_there(name):
+    start = TARGET + 0.1
+    opt = make(name, D, population=12, start=start, init_scale=0.01,
+               **({"sigma0": 0.01} if name == "cmaes" else {}))
+    state = opt.init(3)
+    x, _ = opt.ask(state)
+    assert np.abs(x - start).max() < 0.1  # drawn around the start (0.01 wide), not around 0
+    if name == "ga":
+        assert same_bits(x[0], start)  # the start itself is one of them
+    else:
+        assert same_bits(np.array(opt._synced(state).es.mean), start)
+    # a checkpoint continues bit-identically; one of another start is refused (CMA-ES
+    # replays from its first mean)
+    state, _ = run(opt, state, 2)
+    arrays = opt.state_to_arrays(state)
+    fresh = make(name, D, population=12, start=start, init_scale=0.01,
+                 **({"sigma0": 0.01} if name == "cmaes" else {}))
+    assert same_bits(run(fresh, fresh.state_from_arrays(arrays), 1)[1][0],
+                     run(opt, state, 1)[1][0])
+    if name == "cmaes":
+        other = make(name, D, population=12, start=start + 1.0, sigma0=0.01, init_scale=0.01)
+        with pytest.raises(ValueError, match="another mean"):
+            other.state_from_arrays(arrays)
+    with pytest.raises(ValueError, match="start must be 10 finite genes"):
+        make(name, D, population=12, start=np.zeros(D + 1))
+
+
+@pytest.mark.parametrize("name", NAMES)
 @pytest.mark.parametrize("failure", [np.nan, -np.inf])
 def test_failed_individuals_are_the_worst(name, failure):
     opt = make(name, D, population=10)

@@ -303,3 +303,96 @@ def test_eval_reports_the_seeds_test(reference):
     for key in ("airtime_s", "altitude_rmse_m", "mean_up_dot"):
         assert np.isfinite(report[key])
     assert 0 < report["airtime_s"] <= 0.5
+
+
+# --- init: a run that starts from another run's controller -----------------------------------
+
+HOVER = {"optimizer": "cmaes", "generations": 2, "network.observations": "airspeed",
+         "network.hidden": 5, "network.trim": [30.0, 0.9, 1.2]}
+
+
+def test_init_starts_the_search_at_the_controller(tmp_path):
+    pytest.importorskip("cma")
+    from tombo.controllers.ann import transfer
+
+    train(_config(**HOVER), tmp_path / "hover")
+    source = runs.load_controller(tmp_path / "hover")
+    station = {**HOVER, "network.observations": "airspeed_station", "task.name": "station",
+               "init": str(tmp_path / "hover"), "cmaes.sigma0": 0.05}
+    c = _config(**station)
+    full = train(c, tmp_path / "station")
+    start = runs.load_controller(tmp_path / "station" / "init.npz")
+    assert start["meta"]["init"] == str(tmp_path / "hover" / "best.npz")
+    spec = cfg.network_spec(c)
+    np.testing.assert_array_equal(
+        start["genome"], transfer(source["genome"], cfg.network_spec(_config(**HOVER)), spec))
+    first = runs.load_checked(runs.checkpoint_path(tmp_path / "station", 1), "checkpoint")
+    np.testing.assert_array_equal(first["opt__start"], start["genome"])
+    # the first generation was drawn around the start: within a few sigma0 of it
+    opt = cfg.optimizer(c, spec.size, start=start["genome"])
+    asked = opt.ask(opt.init(c["seed"]))[0]
+    assert np.abs(asked - start["genome"]).max() < 0.05 * 6
+    # an interrupted run resumes from its own init.npz, even with the source gone
+    with pytest.raises(KeyboardInterrupt):
+        train(c, tmp_path / "part", progress=lambda g: (_ for _ in ()).throw(
+            KeyboardInterrupt) if g.generation == 1 else None)
+    (tmp_path / "hover" / "best.npz").rename(tmp_path / "moved.npz")
+    resumed = train(c, tmp_path / "part", resume=True)
+    np.testing.assert_array_equal(full.best_genome, resumed.best_genome)
+    np.testing.assert_array_equal(_metrics(tmp_path / "station"), _metrics(tmp_path / "part"))
+    # the source gone: a new run says which file is missing
+    with pytest.raises(runs.RunError, match="best.npz"):
+        train(c, tmp_path / "again")
+
+
+def test_init_that_cannot_start_the_network_is_a_config_error(tmp_path):
+    pytest.importorskip("cma")
+    train(_config(**HOVER), tmp_path / "hover")
+    for extra, message in (({"network.hidden": 6}, "network hidden is 5, this config's 6"),
+                           ({"network.observations": "velocity"}, "forward_airspeed"),
+                           ({"network.trim": [0.0, 0.0, 0.0]}, "network trim")):
+        c = _config(**{**HOVER, **extra, "init": str(tmp_path / "hover")})
+        with pytest.raises(cfg.ConfigError, match=message):
+            train(c, tmp_path / "bad")
+        assert not (tmp_path / "bad").exists()  # nothing written
+
+
+def test_cli_init_errors_exit_2(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "tombo.cli", "train", "--quiet", "--out",
+                           str(tmp_path / "run"), "--init", str(tmp_path / "none.npz"),
+                           "--generations", "1"], capture_output=True, text=True)
+    assert proc.returncode == 2 and "none.npz" in proc.stderr
+    assert not (tmp_path / "run").exists()
+
+
+def test_steer_makes_a_station_controller_of_a_hover_one(tmp_path):
+    pytest.importorskip("cma")
+    from tombo import steering
+    from tombo.testflight import evaluate_controller
+
+    train(_config(**HOVER), tmp_path / "hover")
+    out = steering.steer(tmp_path / "hover", gain=0.5, speed=0.8)
+    assert out == tmp_path / "hover" / "steered.npz"
+    steered = runs.load_controller(out)
+    config = cfg.loads(steered["config_toml"])
+    assert config["task"]["name"] == "station"
+    assert config["network"]["observations"] == "airspeed_station"
+    assert (config["network"]["steer_gain"], config["network"]["steer_speed"]) == (0.5, 0.8)
+    assert steered["meta"]["steered_from"] == str(tmp_path / "hover" / "best.npz")
+    report = evaluate_controller(out, duration=0.3, seed=1)
+    assert report["airtime_s"] > 0 and np.isfinite(report["drift_rms_m"])
+    before = out.read_bytes()
+    with pytest.raises(cfg.ConfigError, match="exists"):  # nothing is overwritten
+        steering.steer(tmp_path / "hover", out)
+    assert out.read_bytes() == before
+    proc = subprocess.run([sys.executable, "-m", "tombo.cli", "steer", str(tmp_path / "hover"),
+                           "-o", str(tmp_path / "cli.npz")], capture_output=True, text=True)
+    assert proc.returncode == 0 and (tmp_path / "cli.npz").exists()
+
+
+def test_steer_refuses_a_controller_without_velocity_inputs(reference, tmp_path):
+    run, _ = reference  # paper-12: the seed's nine inputs
+    proc = subprocess.run([sys.executable, "-m", "tombo.cli", "steer", str(run), "-o",
+                           str(tmp_path / "s.npz")], capture_output=True, text=True)
+    assert proc.returncode == 2 and "observations 'seed'" in proc.stderr
+    assert not (tmp_path / "s.npz").exists()

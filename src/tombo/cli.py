@@ -175,7 +175,7 @@ def _train_overrides(args: argparse.Namespace) -> dict:
     flat = {"generations": args.generations, "population": args.population, "seed": args.seed,
             "optimizer": args.optimizer, "backend": args.backend,
             "ray_address": args.ray_address, "episode.seconds": args.episode_seconds,
-            "air.mode": args.drag}
+            "air.mode": args.drag, "init": args.init}
     if args.wind is not None:
         flat["wind.steady"] = list(_vector(args.wind, "--wind"))
     if args.turbulence is not None:
@@ -246,6 +246,17 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 def _wind_given(args: argparse.Namespace) -> bool:
     return args.wind is not None or args.turbulence is not None or args.gust is not None
+
+
+def cmd_steer(args: argparse.Namespace) -> int:
+    from tombo import steering
+
+    gain = steering.GAIN if args.gain is None else args.gain
+    speed = steering.SPEED if args.max_speed is None else args.max_speed
+    out = steering.steer(args.controller, args.out, gain=gain, speed=speed)
+    print(f"steered controller (gain {gain:g}/s, at most {speed:g} m/s towards the point): "
+          f"{out}\ntest it: tombo eval {out} --duration 300")
+    return 0
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -392,6 +403,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--threads", type=int, default=None, help="default: all cores")
     p.add_argument("--optimizer", default=None, choices=("ga", "cmaes"))
+    p.add_argument("--init", default=None, metavar="CONTROLLER_OR_RUN_DIR",
+                   help="start the search from this controller (e.g. a hover run for station)")
     p.add_argument("--episode-seconds", type=float, default=None)
     p.add_argument("--drag", default=None, choices=("uniform", "random"),
                    help="air points while training (seed: uniform)")
@@ -418,6 +431,15 @@ def build_parser() -> argparse.ArgumentParser:
     _add_wind_overrides(p)
     p.set_defaults(func=cmd_eval)
 
+    p = sub.add_parser("steer", help="station keeping: steer a hover controller to the point")
+    p.add_argument("controller", metavar="CONTROLLER_OR_RUN_DIR")
+    p.add_argument("-o", "--out", default=None, metavar="PATH.npz",
+                   help="default: steered.npz in the run (NAME-steered.npz beside a file)")
+    p.add_argument("--gain", type=float, default=None, metavar="PER_SECOND",
+                   help="commanded speed per metre of the way back (default 0.6)")
+    p.add_argument("--max-speed", type=float, default=None, metavar="M_PER_S",
+                   help="its cap (default 1.0)")
+    p.set_defaults(func=cmd_steer)
     p = sub.add_parser("reproduce", help="re-run the seed's experiments, write REPORT.md")
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--quick", action="store_true", help="tiny budgets: a smoke test (< 5 min)")

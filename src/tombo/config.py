@@ -28,6 +28,10 @@ DEFAULTS: dict[str, Any] = {
     "threads": 0,  # 0: every core this process may use
     "backend": "local",  # local | ray
     "ray_address": "",  # "" starts a local Ray instance; else host:port of a cluster
+    # beyond the seed: a controller file (or run directory) whose network starts the search
+    # (CMA-ES's first mean; the GA's first population: it and its neighbours), its inputs moved
+    # by name onto this config's observation set (tombo.controllers.ann.transfer); "": none
+    "init": "",
     "episode": {
         "seconds": 5.0,  # seed §5: 5 s of simulated flight per evaluation
         "control_dt": 0.01,  # 100 Hz control, from the convergence study
@@ -83,6 +87,11 @@ DEFAULTS: dict[str, Any] = {
         # beyond the seed: time constant [s] of a low-pass filter on the velocity inputs of the
         # velocity and station sets (every wing stroke shakes the body); 0: none
         "velocity_filter": 0.0,
+        # beyond the seed: steering towards the point (station observation sets): the velocity
+        # inputs read the velocity less steer_gain [1/s] x the way back, capped at steer_speed
+        # [m/s] (tombo.controllers.ann); 0: none
+        "steer_gain": 0.0,
+        "steer_speed": 1.0,
     },
     "model": {
         "scale": 1.0,  # seed §3.1: the 10x dragonfly
@@ -169,12 +178,17 @@ PRESETS: dict[str, dict[str, Any]] = {
 # station keeping: the robust preset with the point's term (halving 1 m off horizontally, the
 # seed's tolerance) ramped in with the wind, so that the still-air generations learn to hover
 # as the robust ones do (with the full term from the start, seed 0's mean airtime in them
-# stayed below 10.5 of 15 s; ramped in, it reached 15 s), both terms gated by uprightness
+# stayed below 10.5 of 15 s; ramped in, it reached 15 s), both terms gated by uprightness;
+# steered to the point (network.steer_gain: the airspeed inputs read the airspeed less 0.6/s x
+# the way back, capped at 1 m/s): steering seed 0's gated hover controller so cut its drift in
+# the 300 s still-air test from 2.3 m to 0.54 m RMS (0.3/s: 0.89 m; report section 7)
 PRESETS["station"] = {**PRESETS["robust"],
                       "task": {**PRESETS["robust"]["task"], "name": "station",
                                "position_tolerance": 1.0, "upright_gate": True},
                       "curriculum": {**PRESETS["robust"]["curriculum"], "ramp_position": True},
-                      "network": {**PRESETS["robust"]["network"], "observations": "station"}}
+                      "network": {**PRESETS["robust"]["network"],
+                                  "observations": "airspeed_station", "steer_gain": 0.6,
+                                  "steer_speed": 1.0}}
 
 CHOICES = {
     "optimizer": ("ga", "cmaes"),
@@ -182,7 +196,7 @@ CHOICES = {
     "episode.after_touch": ("hold", "simulate"),
     "episode.aggregate": ("mean", "quantile"),
     "episode.keep": ("best", "latest", "mean", "validated"),
-    "network.observations": ("seed", "velocity", "station", "airspeed"),
+    "network.observations": ("seed", "velocity", "station", "airspeed", "airspeed_station"),
     "air.mode": ("uniform", "random"),
     "air.law": ("drag", "pressure"),
     "wind.turbulence": ("none", "light", "moderate", "severe"),
@@ -388,11 +402,13 @@ def network_spec(config: dict[str, Any]):
     return NetworkSpec(**config["network"])
 
 
-def optimizer(config: dict[str, Any], dim: int):
+def optimizer(config: dict[str, Any], dim: int, start=None):
+    """The config's optimizer; ``start``: the genome the search begins from (``init``)."""
     from tombo import optimizers
 
     name = config["optimizer"]
-    return optimizers.make(name, dim, population=config["population"], **config[name])
+    return optimizers.make(name, dim, population=config["population"], start=start,
+                           **config[name])
 
 
 def loads(text: str) -> dict[str, Any]:

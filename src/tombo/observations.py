@@ -44,6 +44,11 @@ Set ``station`` (18) adds the way back to a point, for station keeping:
        clipped to +-``OFFSET_CLIP`` m
 =====  =====================================================================================
 
+Set ``airspeed_station`` (18) is ``airspeed`` with the same two inputs 16, 17: the way back to
+the point beside the airspeed instead of the ground speed. Its first 16 inputs are the
+``airspeed`` set's, so a hover controller trained on ``airspeed`` starts station keeping as
+itself (``init``, ``tombo.controllers.ann.transfer``: the new inputs' weights zero).
+
 With a ``velocity_filter`` time constant tau > 0 (``NetworkSpec``; beyond the seed), inputs
 10-15 read the body's velocities through a first-order low-pass filter of time constant tau,
 updated at every control step (``tombo.sim``: v_f += dt / (tau + dt) (v - v_f), from the start's
@@ -63,7 +68,7 @@ import numpy as np
 
 from tombo import wings
 
-SETS = {"seed": 9, "velocity": 16, "station": 18, "airspeed": 16}
+SETS = {"seed": 9, "velocity": 16, "station": 18, "airspeed": 16, "airspeed_station": 18}
 NAMES = ("sin_roll", "cos_roll", "sin_pitch", "cos_pitch", "altitude",
          "flap_fore_left", "flap_fore_right", "flap_hind_left", "flap_hind_right",
          "altitude_error", "climb_rate", "forward_speed", "left_speed", "roll_rate",
@@ -75,6 +80,8 @@ OFFSET_CLIP = 2.0  # [m]: farther errors look 2 m (the direction still shows the
 
 def names(name: str) -> tuple[str, ...]:
     """The names of the inputs of the set ``name``, in order."""
+    if name == "airspeed_station":
+        return (*AIRSPEED_NAMES, *NAMES[16:])
     return AIRSPEED_NAMES if name == "airspeed" else NAMES[:size(name)]
 
 
@@ -108,7 +115,7 @@ def observe(name: str, qpos: np.ndarray, qvel: np.ndarray, flap_dofs: np.ndarray
     ``world_up_in_body(qpos)`` when it is at hand; ``velocity`` (P, 6), the free joint's
     velocities that inputs 10-15 read (default ``qvel[:, :6]``; ``tombo.sim`` passes filtered
     ones under a ``velocity_filter``); ``wind`` (P, 3), the wind around each body [m/s] (set
-    ``airspeed``; default still air)."""
+    ``airspeed`` and ``airspeed_station``; default still air)."""
     n = size(name)
     g = world_up_in_body(qpos) if up is None else up
     obs = np.empty((qpos.shape[0], n))
@@ -124,7 +131,7 @@ def observe(name: str, qpos: np.ndarray, qvel: np.ndarray, flap_dofs: np.ndarray
     c, s = heading(qpos)
     v = qvel[:, :6] if velocity is None else velocity
     vx, vy = v[:, 0], v[:, 1]  # the free joint's linear velocity is in world coordinates
-    if name == "airspeed" and wind is not None:
+    if name in ("airspeed", "airspeed_station") and wind is not None:
         vx, vy = vx - wind[:, 0], vy - wind[:, 1]
     obs[:, 9] = np.clip(qpos[:, 2] - target[2], -OFFSET_CLIP, OFFSET_CLIP)
     obs[:, 10] = v[:, 2]

@@ -95,6 +95,24 @@ class ResultCache:
                      for i, g in enumerate(genomes) if not result.failed[i]}
 
 
+INIT = "init.npz"  # a run's start genome (config key init), on this run's network
+
+
+def initial_genome(config: dict, spec) -> tuple[np.ndarray, dict]:
+    """The genome of the controller ``config["init"]`` names, moved onto ``spec``'s network
+    (``tombo.controllers.ann.transfer``), and the controller file (``runs.load_controller``);
+    ConfigError (or RunError for a missing or corrupt file) naming the problem."""
+    from tombo.controllers.ann import transfer
+
+    source = runs.load_controller(config["init"])
+    try:
+        genome = transfer(source["genome"],
+                          cfg.network_spec(cfg.loads(source["config_toml"])), spec)
+    except (ValueError, cfg.ConfigError) as e:
+        raise cfg.ConfigError(f"init {source['path']} cannot start this network: {e}") from None
+    return genome, source
+
+
 def episode(evaluator, controller, config: dict, seed: int,
             conditions: variation.Conditions | None = None,
             skip: np.ndarray | None = None) -> sim.Result:
@@ -137,7 +155,13 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
     model = build_model(cfg.model_config(config))
     spec = cfg.network_spec(config)
     task = cfg.task(config)
-    opt = cfg.optimizer(config, spec.size)
+    start_genome = source = None
+    if config["init"]:  # the run keeps its start (init.npz): a resume needs no other file
+        if resume:
+            start_genome = runs.load_controller(run / INIT)["genome"]
+        else:
+            start_genome, source = initial_genome(config, spec)
+    opt = cfg.optimizer(config, spec.size, start=start_genome)
     ranges = wings.command_ranges(model)
 
     start, rows, checks = 0, [], []
@@ -153,6 +177,10 @@ def train(config: dict, out: str | Path, *, resume: bool = False,
         for stale in run.rglob(".*.tmp"):  # half-written files of a killed process
             stale.unlink()
     else:
+        if source is not None:
+            runs.save_controller(run / INIT, start_genome, text, fitness=source["fitness"],
+                                 generation=0, extra={"init": str(source["path"]),
+                                                      "init_generation": source["generation"]})
         write_text(run / "config.toml", text)
 
     wall0 = time.perf_counter() - (rows[-1][-1] if rows else 0.0)

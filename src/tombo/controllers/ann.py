@@ -12,6 +12,10 @@ population. The seed names the layers but not the activations or scalings; tombo
   multiplied by ``altitude_scale`` = 0.1 /m (the 10 m target becomes 1; the seed's other inputs
   are in [-1, 1]);
 - hidden: tanh, with biases;
+- steering (beyond the seed, ``steer_gain`` > 0, sets with the way back to a point): the
+  horizontal velocity inputs read the velocity minus a commanded one, ``steer_gain`` x the way
+  back capped at ``steer_speed``: an outer position loop around a network that learnt to hold
+  its velocity at zero, so that a hover controller (``init``, ``transfer``) keeps station;
 - outputs: a logistic sigmoid, with biases, mapped linearly onto each command's range, so every
   output is a valid command and a zero network commands the middle of every range; or, with a
   ``trim`` (frequency, amplitude, twist) given (beyond the seed), the sigmoid is shifted so that
@@ -51,6 +55,11 @@ class NetworkSpec:
     # beyond the seed: time constant [s] of the low-pass filter on the velocity inputs of the
     # extended sets (tombo.observations); 0: the velocities at the control step (no filter)
     velocity_filter: float = 0.0
+    # beyond the seed: steering towards the point (sets with the way back): the network reads
+    # its horizontal velocity minus steer_gain [1/s] x the way back, capped at steer_speed
+    # [m/s], so that a network that holds its velocity at zero flies to the point; 0: none
+    steer_gain: float = 0.0
+    steer_speed: float = 1.0
 
     def __post_init__(self):
         object.__setattr__(self, "trim", tuple(float(x) for x in self.trim))
@@ -66,10 +75,18 @@ class NetworkSpec:
             raise ValueError(f"network hidden must be >= 1, got {self.hidden}")
         if not (np.isfinite(self.velocity_filter) and self.velocity_filter >= 0.0):
             raise ValueError(f"network velocity_filter must be >= 0 s, got {self.velocity_filter}")
+        for name in ("steer_gain", "steer_speed"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ValueError(f"network {name} must be >= 0, got {value}")
+        if self.steer_gain > 0.0 and self.observations not in STEERABLE:
+            raise ValueError(f"network steer_gain steers by the way back to the point, which "
+                             f"observations {self.observations!r} lacks; use "
+                             f"{' or '.join(repr(s) for s in STEERABLE)}, or steer_gain 0")
         if self.velocity_filter > 0.0 and self.observations == "seed":
             raise ValueError("network velocity_filter filters the velocity inputs, which the "
                              "seed's nine observations lack; use observations 'velocity', "
-                             "'airspeed' or 'station', or velocity_filter 0")
+                             "'airspeed', 'station' or 'airspeed_station', or velocity_filter 0")
 
     @property
     def inputs(self) -> int:
@@ -92,6 +109,36 @@ class NetworkSpec:
         w1, b1, w2, b2 = np.split(genomes, cuts, axis=1)
         p = len(genomes)
         return w1.reshape(p, i, h), b1, w2.reshape(p, h, k), b2
+
+
+STEERABLE = ("airspeed_station", "station")  # the sets with the way back (inputs 16, 17)
+
+
+# what must match for a genome to mean the same network under another spec (transfer; the
+# steering may differ: a hover network steered to a point is the point of it)
+SAME = ("hidden", "outputs", "altitude_scale", "trim", "velocity_filter")
+
+
+def transfer(genome: np.ndarray, source: NetworkSpec, target: NetworkSpec) -> np.ndarray:
+    """A genome of ``source`` as a genome of ``target`` that commands the same: each input's
+    weights go to the input of the same name (``tombo.observations.names``), the inputs that
+    only ``target`` reads get zero weights. ValueError if the two differ in anything else
+    (``SAME``) or ``source`` reads an input that ``target`` lacks."""
+    for name in SAME:
+        a, b = getattr(source, name), getattr(target, name)
+        if a != b:
+            raise ValueError(f"its network {name} is {a}, this config's {b}; set network.{name} "
+                             f"to {list(a) if isinstance(a, tuple) else a!r}")
+    old, new = obs_sets.names(source.observations), obs_sets.names(target.observations)
+    lacking = [n for n in old if n not in new]
+    if lacking:
+        raise ValueError(f"it reads {', '.join(lacking)}, which observations "
+                         f"{target.observations!r} lacks; use a set with every input of "
+                         f"{source.observations!r}")
+    w1, b1, w2, b2 = source.unpack(np.asarray(genome, dtype=np.float64)[None])
+    moved = np.zeros((target.inputs, target.hidden))
+    moved[[new.index(n) for n in old]] = w1[0]
+    return np.concatenate([moved.ravel(), b1[0], w2[0].ravel(), b2[0]])
 
 
 @dataclasses.dataclass
@@ -141,9 +188,20 @@ class MLP:
             frac = frac[[0, 2]]
         return np.log(frac / (1.0 - frac)).ravel()
 
+    def steer(self, x: np.ndarray) -> None:
+        """In place: the horizontal velocity inputs (11, 12) less the commanded velocity
+        towards the point, steer_gain x the way back (16, 17), capped at steer_speed."""
+        way = x[:, 16:18]
+        gain, cap = self.spec.steer_gain, self.spec.steer_speed
+        norm = np.hypot(way[:, 0], way[:, 1])
+        scale = np.minimum(gain, cap / np.where(norm > 0.0, norm, 1.0))
+        x[:, 11:13] -= scale[:, None] * way
+
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         x = np.array(obs, dtype=np.float64)
         x[:, 4] *= self.spec.altitude_scale
+        if self.spec.steer_gain > 0.0:
+            self.steer(x)
         h = np.tanh(np.matmul(x[:, None, :], self.w1)[:, 0] + self.b1)
         # the logistic sigmoid, written through tanh so that no exp overflows
         z = np.matmul(h[:, None, :], self.w2)[:, 0] + self.b2

@@ -25,7 +25,8 @@ OPTIMIZERS: dict[str, type] = {"ga": GA, "cmaes": CMAES}
 
 
 def make(name: str, dim: int, **params: Any) -> Optimizer:
-    """The optimizer `name` for genomes of `dim` genes; `params` are its params' fields."""
+    """The optimizer `name` for genomes of `dim` genes; `params` are its params' fields, and
+    `start`, a genome to begin the search from (None: the params' initial distribution)."""
     if name not in OPTIMIZERS:
         raise ValueError(f"unknown optimizer {name!r}; allowed: {', '.join(OPTIMIZERS)}")
     return OPTIMIZERS[name](dim, **params)

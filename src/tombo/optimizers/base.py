@@ -103,6 +103,17 @@ def configure(dim: Any, params: Any, kwargs: Mapping[str, Any], params_type: typ
     return int(dim), params or params_from_kwargs(params_type, owner, kwargs)
 
 
+def check_start(start: Any, dim: int) -> np.ndarray | None:
+    """A start genome (``init``: the search begins around it) as a frozen float64 (dim,), or
+    None."""
+    if start is None:
+        return None
+    x = np.array(start, dtype=np.float64)
+    if x.shape != (dim,) or not np.isfinite(x).all():
+        raise ValueError(f"start must be {dim} finite genes, got shape {x.shape}")
+    return frozen(x)
+
+
 def check_seed(seed: Any) -> int:
     check_int("seed", seed, 0)
     return int(seed)

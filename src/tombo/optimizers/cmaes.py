@@ -49,6 +49,7 @@ class CMAESParams:
     # distribution (GAParams.init_scale), so both optimizers start from the same controllers.
     sigma0: float = 1.0
     x0: str = "zeros"  # the first mean: "zeros", or "normal": N(0, init_scale) drawn from the seed
+    # (a start genome given to CMAES, the config's init, replaces it)
     init_scale: float = 1.0
 
     def __post_init__(self):
@@ -96,9 +97,10 @@ def minimisation_values(fitness: np.ndarray) -> list[float]:
 class CMAES:
     name = "cmaes"
 
-    def __init__(self, dim: int, params: CMAESParams | None = None, **kwargs):
+    def __init__(self, dim: int, params: CMAESParams | None = None, *, start=None, **kwargs):
         self.dim, self.params = base.configure(dim, params, kwargs, CMAESParams, self.name)
         self.population = self.params.population
+        self.start = base.check_start(start, self.dim)  # the first mean, in place of x0's
         self._cma = import_cma()
 
     def init(self, seed: int) -> CMAESState:
@@ -135,10 +137,16 @@ class CMAES:
         return {**base.header(self, self.params), "seed": np.array(state.seed),
                 "history": np.array(state.history), "best_genome": np.array(state.best_genome),
                 "best_fitness": np.array(state.best_fitness), "mean": np.array(es.mean),
-                "sigma": np.array(es.sigma), "cma_version": base.text(self._cma.__version__)}
+                "sigma": np.array(es.sigma), "cma_version": base.text(self._cma.__version__),
+                **({"start": np.array(self.start)} if self.start is not None else {})}
 
     def state_from_arrays(self, arrays) -> CMAESState:
         base.check_header(self, self.params, arrays)
+        saved = arrays["start"] if "start" in arrays else None
+        if (saved is None) != (self.start is None) or (
+                saved is not None and not np.array_equal(saved, self.start)):
+            raise ValueError("the checkpoint's CMA-ES started from another mean (start); make "
+                             "the optimizer with the checkpoint's start genome")
         seed, history, live = int(arrays["seed"]), base.frozen(arrays["history"]), _Live()
         live.es, live.asked = self._replay(seed, history)
         if not (np.array_equal(live.es.mean, arrays["mean"])
@@ -168,7 +176,10 @@ class CMAES:
     def _replay(self, seed: int, history) -> tuple[Any, list]:
         """A fresh strategy from `seed`, told each row of `history`: (strategy, its asked)."""
         p, rng = self.params, np.random.Generator(np.random.PCG64(seed))
-        x0 = np.zeros(self.dim) if p.x0 == "zeros" else rng.normal(0.0, p.init_scale, self.dim)
+        if self.start is not None:
+            x0 = np.array(self.start)
+        else:
+            x0 = np.zeros(self.dim) if p.x0 == "zeros" else rng.normal(0.0, p.init_scale, self.dim)
         options = {"popsize": p.population, "randn": lambda *shape: rng.standard_normal(shape),
                    "seed": np.nan,  # pycma's seeding of numpy's global RNG: off
                    "verbose": -9, "verb_disp": 0, "verb_log": 0}  # no output, no outcmaes files

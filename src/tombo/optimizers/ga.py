@@ -112,13 +112,17 @@ SELECTIONS = {"tournament": tournament, "roulette": roulette, "rank": rank}
 class GA:
     name = "ga"
 
-    def __init__(self, dim: int, params: GAParams | None = None, **kwargs):
+    def __init__(self, dim: int, params: GAParams | None = None, *, start=None, **kwargs):
         self.dim, self.params = base.configure(dim, params, kwargs, GAParams, self.name)
         self.population = self.params.population
+        # a start genome (config key init): the first population is it and its neighbours
+        self.start = base.check_start(start, self.dim)
 
     def init(self, seed: int) -> GAState:
         rng = np.random.Generator(np.random.PCG64(base.check_seed(seed)))
         population = self._initial(rng, (self.population, self.dim))
+        if self.start is not None:  # the start itself, and the rest drawn around it
+            population = np.vstack([self.start, self.start + population[1:]])
         return GAState(base.frozen(population), base.frozen(np.full(self.population, np.nan)),
                        0, base.frozen(population[0]), -np.inf, base.rng_to_text(rng))
 
