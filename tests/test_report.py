@@ -7,6 +7,7 @@ import sys
 import pytest
 
 from tombo import config as cfg
+from tombo import runs
 
 pytest.importorskip("matplotlib")
 
@@ -56,6 +57,13 @@ def test_reproduce_only_beyond(tmp_path):
     assert len(list((out / "runs").glob("robust-gated-seed*"))) == 2
     gated = cfg.load(path=next((out / "runs").glob("robust-gated-seed*")) / "config.toml")
     assert gated["task"]["upright_gate"] and gated["task"]["name"] == "hover"
+    assert "### Station keeping by steering a hover controller" in report
+    assert "| steered: still air |" in report
+    for run in (out / "runs").glob("robust-gated-seed*"):  # each steered by tombo steer
+        steered = cfg.loads(runs.load_controller(run / "steered.npz")["config_toml"])
+        assert steered["task"]["name"] == "station" and steered["network"]["steer_gain"] > 0
+    station = cfg.load(path=next((out / "runs").glob("station-seed*")) / "config.toml")
+    assert station["network"]["steer_gain"] > 0  # the preset trains steered
     assert "(free, upright)" in report and "(slider)" in report  # the ideal hold's climbs
     for run in (out / "runs").glob("robust-seed*"):  # each run validated its means
         assert (run / "validation.csv").exists() and (run / "mean_latest.npz").exists()
@@ -140,3 +148,17 @@ def test_split_winds_are_the_parts_of_the_wind_test():
     steady = np.array([-2.0, 0.0])  # before the gust (at 150 s): the steady wind alone
     np.testing.assert_array_equal(vertical[..., :2], np.broadcast_to(steady, (2000, 2, 2)))
     assert (horizontal[..., 2] == 0).all() and whole[..., 2].std() > 1.0
+
+
+def test_reproduce_never_reuses_a_run_of_another_config(tmp_path):
+    from tombo.report.reproduce import Reproduction
+    from tombo.train import train
+
+    rep = Reproduction(tmp_path, quick=True, only=("beyond",), log=lambda text: None)
+    config = rep.beyond_config("robust", 0, {})
+    run = tmp_path / "runs" / "robust-seed0"
+    train(cfg.load(preset="robust", overrides={"generations": 1, "population": 4,
+                                               "episode.seconds": 0.2}), run)
+    with pytest.raises(runs.RunError, match="another config"):
+        rep.trained("robust-seed0", config)
+    assert rep.trained("robust-seed0", cfg.load(path=run / "config.toml")) == run  # reused

@@ -311,6 +311,9 @@ def run(rep, quick: bool) -> dict:
         out[preset] = [one(preset, preset, s, {}) for s in seeds]
     rep.log(f"  robust with the upright gate: {len(seeds)} training seeds")
     out["robust_gated"] = [one("robust-gated", "robust", s, GATED) for s in seeds]
+    # station keeping with no training: the gated hover controllers steered to the point
+    out["steered"] = [tested("steered", g.seed, g.run, steered(g.run), g.train_wall_s)
+                      for g in out["robust_gated"]]
     # which part of the wind brings them down: the robust controllers in each part alone
     out["robust_split"] = []
     for t in out["robust"]:
@@ -336,6 +339,15 @@ def run(rep, quick: bool) -> dict:
         rep.log(f"  ablation: {name}")
         out["ablation"][name] = one(slug, "robust", seeds[0], {**overrides, "generations": at})
     return out
+
+
+def steered(run: Path) -> Path:
+    """A run's kept controller steered to the point (``tombo.steering`` with its defaults),
+    as a controller file in the run."""
+    from tombo import steering
+
+    path = run / "steered.npz"
+    return path if path.exists() else steering.steer(run / "best.npz", path)
 
 
 def latest_mean(run: Path) -> Path:
@@ -393,8 +405,7 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
              "from random starts, in random steady winds, gusts and moderate turbulence, scored "
              "by the mean), extended observations (the altitude error, the climb rate, the "
              f"airspeed and the body rates, through a {filter_ms:g} ms filter; station keeping "
-             "sees its ground speed and the way back to the point instead of the airspeed), a "
-             "trim for "
+             f"{_station_sees(trained['station'])}), a trim for "
              f"the outputs (a zero network commands {trim}), an altitude term that halves "
              f"{tolerance:g} m off (the seed's: 1 m), wings {wing_mm:g} mm thick "
              "instead of "
@@ -410,7 +421,9 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
                          ("station", "station keeping (Eq. 2 plus the distance to the point)")):
         rows = results[preset]
         gated = trained[preset]["task"]["upright_gate"]
-        lines += [f"### `{preset}`: {what}" + (", upright-gated" if gated else ""), ""]
+        steer = trained[preset]["network"]["steer_gain"] > 0
+        lines += [f"### `{preset}`: {what}" + (", upright-gated" if gated else "")
+                  + (", steered to the point" if steer else ""), ""]
         if preset == "station":
             task, ramp = trained[preset]["task"], trained[preset]["curriculum"]
             lines += [f"The point's term halves {task['position_tolerance']:g} m off "
@@ -419,7 +432,11 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
                        "generations learn to hover, as the robust ones do)"
                        if ramp["ramp_position"] else "") +
                       (", and both terms count at each step only as much as the body is "
-                       "upright (`task.upright_gate`, below)" if gated else "") + ".", ""]
+                       "upright (`task.upright_gate`, below)" if gated else "") + "." +
+                      (f" The network is trained steered: {_steering(trained[preset])} "
+                       "(\"Station keeping by steering a hover controller\", below, steers the "
+                       "gated hover controllers the same way, untrained)." if steer else ""),
+                      ""]
         lines += [
                   "| training seed | training wall [s] | condition | airtime [s] | altitude RMS "
                   "[m] | altitude max [m] | drift RMS [m] | drift max [m] | upside down "
@@ -447,6 +464,7 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
                   "", f"![{preset} in wind]({_rel(figs[preset + '_path'], out)})", ""]
     lines += _kept_lines(results)
     lines += _gate_lines(results, trained)
+    lines += _steer_lines(results, trained)
     at = results["ablation_generations"]
     lines += _reserve_lines(results)
     lines += _ideal_lines(results)
@@ -552,6 +570,13 @@ def _kept_lines(results: dict) -> list[str]:
     return lines
 
 
+def _paired(first: list, second: list, cell, pick) -> list[str]:
+    """Table rows, one per training seed: ``cell`` of each test result ``pick`` takes from the
+    seed's two Tested."""
+    return [f"| {a.seed} | " + " | ".join(cell(r) for r in pick(a, b)) + " |"
+            for a, b in zip(first, second, strict=True)]
+
+
 def _gate_lines(results: dict, trained: dict) -> list[str]:
     """The robust preset against the same with the upright gate, every training seed
     (``trained``: each preset's config, as trained)."""
@@ -570,10 +595,8 @@ def _gate_lines(results: dict, trained: dict) -> list[str]:
              "tests (airtime [s] / altitude RMS [m] / upside down [% of airtime]):", "",
              "| training seed | still air | wind | gated: still air | gated: wind |",
              "| --- | --- | --- | --- | --- |"]
-    for t, g in zip(plain, gated, strict=True):
-        cells = [cell(r) for r in (t.tests["still air"], t.tests["wind"], g.tests["still air"],
-                                   g.tests["wind"])]
-        lines.append(f"| {t.seed} | " + " | ".join(cells) + " |")
+    lines += _paired(plain, gated, cell, lambda t, g: (
+        t.tests["still air"], t.tests["wind"], g.tests["still air"], g.tests["wind"]))
     n = [sum(passed(t, "still air", seconds) for t in rows) for rows in (plain, gated)]
     up = [[100 * t.tests["still air"]["upside_down"] for t in rows] for rows in (plain, gated)]
     lines += ["", f"Still air: the whole test within {TARGET_RMSE_M} m in {n[0]} of "
@@ -583,6 +606,65 @@ def _gate_lines(results: dict, trained: dict) -> list[str]:
               + ("gates" if trained["robust"]["task"]["upright_gate"] else "does not gate")
               + "; station keeping "
               + ("gates" if trained["station"]["task"]["upright_gate"] else "does not") + ".",
+              ""]
+    return lines
+
+
+def _station_sees(config: dict) -> str:
+    """What the station preset's network reads, in words."""
+    seen = config["network"]["observations"]
+    way = "the way back to the point"
+    return (f"sees {way} besides" if seen == "airspeed_station" else
+            f"sees its ground speed and {way} instead of the airspeed" if seen == "station"
+            else f"sees the {seen!r} set")
+
+
+def _steering(config: dict) -> str:
+    n = config["network"]
+    return (f"its airspeed inputs read the airspeed less {n['steer_gain']:g}/s x the way back "
+            f"to the point, at most {n['steer_speed']:g} m/s (`network.steer_gain`, "
+            "`network.steer_speed`), so that a network that holds its airspeed near zero "
+            "flies to the point")
+
+
+def _steer_lines(results: dict, trained: dict) -> list[str]:
+    """The gated hover controllers steered to the point (``tombo steer``), against the same
+    unsteered, and the station preset."""
+    gated, steer = results["robust_gated"], results["steered"]
+    config = _trained(steer[0])
+
+    def cell(r: dict) -> str:
+        return (f"{r['airtime_s']:.1f} / {r['altitude_rmse_m']:.3f} / {r['drift_rms_m']:.2f} / "
+                f"{r['drift_max_m']:.2f}")
+
+    lines = ["### Station keeping by steering a hover controller", "",
+             "`tombo steer RUN` makes a hover controller a station keeper with no training: "
+             f"{_steering(config)}. The gated robust controllers (above), steered, in the same "
+             "tests (airtime [s] / altitude RMS [m] / drift RMS [m] / drift max [m]):", "",
+             "| training seed | still air | steered: still air | wind | steered: wind |",
+             "| --- | --- | --- | --- | --- |"]
+    lines += _paired(gated, steer, cell, lambda g, t: (
+        g.tests["still air"], t.tests["still air"], g.tests["wind"], t.tests["wind"]))
+
+    def median(rows: list, key: str, condition: str = "still air") -> float:
+        return float(np.median([t.tests[condition][key] for t in rows]))
+
+    speed = config["network"]["steer_speed"]
+    up = [sum(t.tests["still air"]["airtime_s"] >= results["seconds"] - 1e-6 for t in rows)
+          for rows in (gated, steer, results["station"])]
+    lines += ["", f"Still air, median drift RMS: {median(gated, 'drift_rms_m'):.2f} m "
+              f"unsteered, {median(steer, 'drift_rms_m'):.2f} m steered, "
+              f"{median(results['station'], 'drift_rms_m'):.2f} m for the station preset "
+              f"(trained steered); the whole {results['seconds']:g} s flown by {up[0]}, "
+              f"{up[1]} and {up[2]} of {len(gated)}; median altitude RMS "
+              f"{median(gated, 'altitude_rmse_m'):.3f}, {median(steer, 'altitude_rmse_m'):.3f} "
+              f"and {median(results['station'], 'altitude_rmse_m'):.3f} m. "
+              + (f"In the wind test the commanded speed, at most {speed:g} m/s, is below the "
+                 f"wind's {TEST_WIND:g} m/s: this steering cannot hold the point there. "
+                 if speed < TEST_WIND else "")
+              + f"Median airtime in wind {median(gated, 'airtime_s', 'wind'):.1f} s unsteered, "
+              f"{median(steer, 'airtime_s', 'wind'):.1f} s steered, "
+              f"{median(results['station'], 'airtime_s', 'wind'):.1f} s for the station preset.",
               ""]
     return lines
 
@@ -675,7 +757,8 @@ def summary(results: dict) -> dict:
     return {"seconds": results["seconds"], "reserve": results["reserve"],
             "ideal": results["ideal"], "robust_split": results["robust_split"],
             **{p: [flat(t) for t in results[p]]
-               for p in ("robust", "station", "robust_latest_mean", "robust_gated")},
+               for p in ("robust", "station", "robust_latest_mean", "robust_gated",
+                         "steered")},
             "ablation": {k: flat(t) for k, t in results["ablation"].items()},
             "ablation_base": flat(results["ablation_base"]),
             "ablation_generations": results["ablation_generations"]}

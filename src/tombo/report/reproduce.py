@@ -129,6 +129,9 @@ class Reproduction:
         """A finished training run (trained, resumed or reused)."""
         run = self.out / "runs" / name
         if (run / "config.toml").exists():
+            if cfg.identity(cfg.load(path=run / "config.toml")) != cfg.identity(config):
+                raise runs.RunError(f"{run} holds a run of another config than this code's "
+                                    f"{name}; remove it to train it again, or use another --out")
             done = len(runs.read_metrics(run)["generation"]) if (run / "metrics.csv").exists() \
                 else 0
             if done >= config["generations"]:
