@@ -59,6 +59,9 @@ def test_reproduce_only_beyond(tmp_path):
     assert gated["task"]["upright_gate"] and gated["task"]["name"] == "hover"
     assert "### Station keeping by steering a hover controller" in report
     assert "| steered: still air |" in report
+    from tombo import steering
+    steer_section = report.split("### Station keeping by steering a hover controller")[1]
+    assert f"airspeed less {steering.GAIN:g}/s x the way back" in steer_section.split("###")[0]
     for run in (out / "runs").glob("robust-gated-seed*"):  # each steered by tombo steer
         steered = cfg.loads(runs.load_controller(run / "steered.npz")["config_toml"])
         assert steered["task"]["name"] == "station" and steered["network"]["steer_gain"] > 0

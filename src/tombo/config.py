@@ -180,8 +180,9 @@ PRESETS: dict[str, dict[str, Any]] = {
 # as the robust ones do (with the full term from the start, seed 0's mean airtime in them
 # stayed below 10.5 of 15 s; ramped in, it reached 15 s), both terms gated by uprightness;
 # steered to the point (network.steer_gain: the airspeed inputs read the airspeed less 0.6/s x
-# the way back, capped at 1 m/s): steering seed 0's gated hover controller so cut its drift in
-# the 300 s still-air test from 2.3 m to 0.54 m RMS (0.3/s: 0.89 m; report section 7)
+# the way back, capped at 1 m/s, tombo.steering): steering the five gated hover controllers so
+# (untrained) cut their median drift in the 300 s still-air test from 1.98 m to 0.98 m RMS, all
+# five flying the whole test (report section 7; on seed 0's, 0.3/s gave 0.89 m, 0.6/s 0.54 m)
 PRESETS["station"] = {**PRESETS["robust"],
                       "task": {**PRESETS["robust"]["task"], "name": "station",
                                "position_tolerance": 1.0, "upright_gate": True},

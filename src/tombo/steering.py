@@ -25,8 +25,10 @@ from tombo.controllers.ann import transfer
 # a hover set -> the set that adds the way back (the station sets steer as they are)
 SETS = {"airspeed": "airspeed_station", "velocity": "station",
         "airspeed_station": "airspeed_station", "station": "station"}
-GAIN = 0.6  # [1/s] seed 0's gated hover controller: 2.3 m RMS drift in still air -> 0.54 m
-SPEED = 1.0  # [m/s]
+# [1/s] on seed 0's gated hover controller, 300 s in still air: drift 0.54 m RMS at 0.6/s,
+# 0.89 m at 0.3/s (unsteered: 1.98 m); the five of them: median 1.98 m -> 0.98 m (report §7)
+GAIN = 0.6
+SPEED = 1.0  # [m/s] the commanded speed's cap
 
 
 def default_out(source: str | Path) -> Path:

@@ -630,8 +630,12 @@ def _steering(config: dict) -> str:
 def _steer_lines(results: dict, trained: dict) -> list[str]:
     """The gated hover controllers steered to the point (``tombo steer``), against the same
     unsteered, and the station preset."""
+    from tombo import config as cfg
+
     gated, steer = results["robust_gated"], results["steered"]
-    config = _trained(steer[0])
+    # the steered controller's own config (its run's config.toml is the hover controller's)
+    config = cfg.loads(runs.load_controller(steer[0].tests["still air"]["controller"])
+                       ["config_toml"])
 
     def cell(r: dict) -> str:
         return (f"{r['airtime_s']:.1f} / {r['altitude_rmse_m']:.3f} / {r['drift_rms_m']:.2f} / "
