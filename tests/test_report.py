@@ -165,3 +165,21 @@ def test_reproduce_never_reuses_a_run_of_another_config(tmp_path):
     with pytest.raises(runs.RunError, match="another config"):
         rep.trained("robust-seed0", config)
     assert rep.trained("robust-seed0", cfg.load(path=run / "config.toml")) == run  # reused
+
+
+def test_a_stale_steered_controller_is_refused(tmp_path):
+    from tombo import steering
+    from tombo.report.beyond import steered
+    from tombo.train import train
+
+    run = tmp_path / "hover"
+    train(cfg.load(preset="robust", overrides={"generations": 1, "population": 4,
+                                               "episode.seconds": 0.2,
+                                               "episode.validation_seconds": 0.2,
+                                               "episode.validation_flights": 1}), run)
+    path = steered(run)
+    assert steered(run) == path  # this code's steering: reused
+    path.unlink()
+    steering.steer(run, path, gain=0.3)  # another gain than the default
+    with pytest.raises(runs.RunError, match="not this code's steering"):
+        steered(run)

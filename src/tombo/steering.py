@@ -18,6 +18,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from tombo import config as cfg
 from tombo import runs
 from tombo.controllers.ann import transfer
@@ -39,14 +41,11 @@ def default_out(source: str | Path) -> Path:
         source.with_name(f"{source.stem}-steered.npz")
 
 
-def steer(source: str | Path, out: str | Path | None = None, *, gain: float = GAIN,
-          speed: float = SPEED) -> Path:
-    """Write the steered controller of ``source`` (a controller file or run directory) to
-    ``out`` (default ``default_out``); ConfigError for a controller that cannot be steered or
-    an ``out`` that exists (nothing is overwritten), RunError for a missing or corrupt file."""
-    out = Path(out) if out is not None else default_out(source)
-    if out.exists():
-        raise cfg.ConfigError(f"{out} exists; choose another -o (nothing was overwritten)")
+def steered(source: str | Path, *, gain: float = GAIN, speed: float = SPEED
+            ) -> tuple[np.ndarray, str, dict]:
+    """The steered controller of ``source`` (a controller file or run directory): its genome,
+    its config (TOML) and the source controller (``runs.load_controller``); ConfigError for a
+    controller that cannot be steered, RunError for a missing or corrupt file."""
     if not (gain > 0.0 and speed > 0.0):
         raise cfg.ConfigError(f"--gain and --max-speed must be > 0, got {gain}, {speed}")
     controller = runs.load_controller(source)
@@ -57,14 +56,25 @@ def steer(source: str | Path, out: str | Path | None = None, *, gain: float = GA
             f"{controller['path']}: its network reads observations {seen!r}, without its "
             f"velocity; steering needs one of {', '.join(repr(s) for s in SETS)} (the robust "
             "preset's controllers read 'airspeed')")
-    steered = {**config,
-               "network": {**config["network"], "observations": SETS[seen],
-                           "steer_gain": float(gain), "steer_speed": float(speed)},
-               "task": {**config["task"], "name": "station"}}
-    steered = cfg.loads(cfg.dumps(steered))  # checked as any config
-    genome = transfer(controller["genome"], cfg.network_spec(config),
-                      cfg.network_spec(steered))
-    runs.save_controller(out, genome, cfg.dumps(steered), fitness=controller["fitness"],
+    new = {**config,
+           "network": {**config["network"], "observations": SETS[seen],
+                       "steer_gain": float(gain), "steer_speed": float(speed)},
+           "task": {**config["task"], "name": "station"}}
+    new = cfg.loads(cfg.dumps(new))  # checked as any config
+    genome = transfer(controller["genome"], cfg.network_spec(config), cfg.network_spec(new))
+    return genome, cfg.dumps(new), controller
+
+
+def steer(source: str | Path, out: str | Path | None = None, *, gain: float = GAIN,
+          speed: float = SPEED) -> Path:
+    """Write the steered controller of ``source`` (``steered``) to ``out`` (default
+    ``default_out``); ConfigError as ``steered``, or for an ``out`` that exists (nothing is
+    overwritten)."""
+    out = Path(out) if out is not None else default_out(source)
+    if out.exists():
+        raise cfg.ConfigError(f"{out} exists; choose another -o (nothing was overwritten)")
+    genome, text, controller = steered(source, gain=gain, speed=speed)
+    runs.save_controller(out, genome, text, fitness=controller["fitness"],
                          generation=controller["generation"],
                          extra={"steered_from": str(controller["path"])})
     return out

@@ -343,11 +343,18 @@ def run(rep, quick: bool) -> dict:
 
 def steered(run: Path) -> Path:
     """A run's kept controller steered to the point (``tombo.steering`` with its defaults),
-    as a controller file in the run."""
+    as a controller file in the run (one there already must be that controller)."""
     from tombo import steering
 
     path = run / "steered.npz"
-    return path if path.exists() else steering.steer(run / "best.npz", path)
+    if not path.exists():
+        return steering.steer(run / "best.npz", path)
+    genome, text, _ = steering.steered(run / "best.npz")
+    have = runs.load_controller(path)
+    if not (np.array_equal(have["genome"], genome) and have["config_toml"] == text):
+        raise runs.RunError(f"{path} is not this code's steering of {run / 'best.npz'}; "
+                            "remove it to steer again")
+    return path
 
 
 def latest_mean(run: Path) -> Path:
