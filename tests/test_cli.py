@@ -74,3 +74,11 @@ def test_bench_json_keys():
 def test_info():
     proc = tombo("info")
     assert "tombo.air" in proc.stdout and "MuJoCo 4.0.1" in proc.stdout
+
+
+def test_steer_help_gives_the_steering_defaults():
+    # (the CLI builds its help without importing tombo.steering: the defaults are text there)
+    from tombo import steering
+
+    text = " ".join(tombo("steer", "--help").stdout.split())
+    assert f"(default {steering.GAIN:g})" in text and f"(default {steering.SPEED:g})" in text

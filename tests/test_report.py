@@ -68,6 +68,14 @@ def test_reproduce_only_beyond(tmp_path):
     station = cfg.load(path=next((out / "runs").glob("station-seed*")) / "config.toml")
     assert station["network"]["steer_gain"] > 0  # the preset trains steered
     assert "(free, upright)" in report and "(slider)" in report  # the ideal hold's climbs
+    assert "### Surviving the downdrafts: a wide altitude term" in report
+    wide = cfg.load(path=next((out / "runs").glob("robust-wide-seed*")) / "config.toml")
+    assert wide["task"]["w_wide"] > 0 and wide["task"]["name"] == "hover"
+    section = report.split("### Surviving the downdrafts")[1].split("###")[0]
+    assert f"{wide['task']['wide_tolerance']:g} m" in section and "| wide: wind |" in section
+    import json
+    flights = json.loads((out / "results.json").read_text())["beyond"]["wind_flights"]
+    assert [len(f["airtime_s"]) for f in flights["robust_wide"]] == [4, 4]
     for run in (out / "runs").glob("robust-seed*"):  # each run validated its means
         assert (run / "validation.csv").exists() and (run / "mean_latest.npz").exists()
     bad = subprocess.run([*cmd, "--only", "beyond,loops"], capture_output=True, text=True)

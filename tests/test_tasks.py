@@ -97,6 +97,35 @@ def test_the_upright_gate_pays_the_altitude_only_while_upright():
     np.testing.assert_allclose(station["altitude"], [225 * 0.5])
 
 
+def test_the_wide_term_pays_for_staying_near_the_altitude():
+    # 2 m low and on the ground: under the sharp 0.3 m term alike (225/45.4 and 225/1112.1
+    # per step), under the wide 1 m term 225/5 and 225/101
+    low, landed = [[8.0] * 2], [[0.0] * 2]
+    up = [[1.0, -1.0]]
+    sharp = tasks.make("hover", tolerance=0.3)
+    both = tasks.make("hover", tolerance=0.3, w_wide=225.0)
+    assert set(sharp.terms(_result(low, up))) == {"altitude", "upright"}  # w_wide 0: no term
+    for altitude, d in ((low, 2.0), (landed, 10.0)):
+        r = _result(altitude, up)
+        t = both.terms(r)
+        np.testing.assert_allclose(t["altitude"], sharp.terms(r)["altitude"])
+        np.testing.assert_allclose(t["altitude_wide"], [2 * 225 / (d * d + 1)])
+        np.testing.assert_allclose(both.fitness(r), sharp.fitness(r) + t["altitude_wide"])
+    # its own tolerance (3 m off with 3 m: half); the upright gate applies to it as well
+    r = _result([[13.0, 13.0]], [[1.0, 0.5]])
+    t = tasks.make("hover", w_wide=10.0, wide_tolerance=3.0, upright_gate=True).terms(r)
+    np.testing.assert_allclose(t["altitude_wide"], [10 * (1 + 0.5) / 2])
+    # station keeping: the same term beside the point's
+    st = tasks.make("station", tolerance=0.3, w_wide=225.0).terms(_result(low, up))
+    np.testing.assert_allclose(st["altitude_wide"], [2 * 225 / 5])
+    for bad in (0.0, -1.0, float("nan")):
+        for name in ("hover", "station"):
+            with pytest.raises(ValueError, match="task wide_tolerance must be a"):
+                tasks.make(name, wide_tolerance=bad)
+    with pytest.raises(ValueError, match="w_wide must be a finite number"):
+        tasks.make("hover", w_wide=float("inf"))
+
+
 def test_failed_individuals_score_the_worst():
     r = _result([[10.0, 10.0], [3.0, np.nan]], [[1, 1], [1, np.nan]], failed=[False, True])
     f = tasks.make("hover").fitness(r)

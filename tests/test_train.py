@@ -55,6 +55,7 @@ def test_saved_config_reads_back_identically(tmp_path):
     ({"model.scale": -1.0}, "scale"),
     ({"population": 1}, "'population' must be >= 2"),
     ({"task.tolerance": 0.0}, "[task]: task tolerance must be a positive number"),
+    ({"task.wide_tolerance": -1.0}, "[task]: task wide_tolerance must be a positive number"),
     ({"network.velocity_filter": 0.05}, "[network]: network velocity_filter filters"),
 ])
 def test_bad_configs_name_the_key(overrides, message):

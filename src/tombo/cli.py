@@ -438,7 +438,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gain", type=float, default=None, metavar="PER_SECOND",
                    help="commanded speed per metre of the way back (default 0.6)")
     p.add_argument("--max-speed", type=float, default=None, metavar="M_PER_S",
-                   help="its cap (default 1.0)")
+                   help="its cap (default 1)")
     p.set_defaults(func=cmd_steer)
     p = sub.add_parser("reproduce", help="re-run the seed's experiments, write REPORT.md")
     p.add_argument("--out", required=True, metavar="DIR")

@@ -71,6 +71,10 @@ DEFAULTS: dict[str, Any] = {
         # beyond the seed: the altitude (and point) term counts only as much as the body is
         # upright, max(0, body up . world up), at each step (tombo.tasks.hover)
         "upright_gate": False,
+        # beyond the seed: a second altitude term w_wide / ((dis / wide_tolerance)^2 + 1), so
+        # that surviving a downdraft pays under a tight tolerance (tombo.tasks.hover); 0: none
+        "w_wide": 0.0,
+        "wide_tolerance": 1.0,
         "w3": 225.0,  # station: the weight of the distance-to-the-point term (as w1)
         "target_x": 0.0,  # station: the point to hold [m] (the start is above the origin)
         "target_y": 0.0,

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tombo import runs
+from tombo import runs, sim
 from tombo.model import WINGS, ModelConfig
 from tombo.report.text import _rel
 from tombo.testflight import evaluate_controller
@@ -49,6 +49,15 @@ PAPER_WING_THICKNESS = ModelConfig.wing_thickness  # [m] the default: the paper 
 
 # the robust preset with the upright gate (tombo.tasks.hover), trained with every training seed
 GATED = {"task.upright_gate": True}
+
+# the robust preset with the wide altitude term (tombo.tasks.hover) beside the sharp one, so
+# that surviving a downdraft pays; every training seed. Its tolerance picked on training seed 0
+# from two: 16 wind flights of 120 s (other series than the tests'), median airtime 28.5 s with
+# 1 m (the seed's own term), 37.7 s with 3 m (without the term: 23.8 s)
+WIDE = {"task.w_wide": 225.0, "task.wide_tolerance": 3.0}
+# more wind flights than the one test flight per seed: WIND_FLIGHTS flights of the wind test
+# with the turbulence series (and drag points) of ideal_holds' first other flights
+WIND_FLIGHTS = 16
 
 # the robust preset with one knob removed (config overrides)
 ABLATION = {
@@ -165,8 +174,6 @@ def _upright_climb(model, frequency: float) -> dict:
     pitch that equal ones give at full power (equal ones tumble at twist 1.4)."""
     import itertools
 
-    from tombo import sim
-
     grid = list(itertools.product(UPRIGHT_AMPLITUDES, UPRIGHT_TWISTS, UPRIGHT_AMPLITUDES,
                                   UPRIGHT_TWISTS))
     command = np.zeros((len(grid), 4, 3))
@@ -225,8 +232,6 @@ def ideal_holds(seconds: float, climbs: tuple[float, ...], sink: float = np.inf,
     ``others`` flights with other seeds that stay up the whole test (and within
     ``TARGET_RMSE_M``). By default the flyer may sink as fast as it likes (generous: an
     updraft never lifts it off 10 m; only the downdrafts faster than its climb do)."""
-    from tombo import sim
-
     tests = np.concatenate([sim.individual_seeds(TEST_SEED_WIND + s, 1) for s in SEEDS])
     w_tests = test_updrafts(seconds, tests)
     w_others = test_updrafts(seconds, sim.individual_seeds(IDEAL_SEED, others))
@@ -311,6 +316,17 @@ def run(rep, quick: bool) -> dict:
         out[preset] = [one(preset, preset, s, {}) for s in seeds]
     rep.log(f"  robust with the upright gate: {len(seeds)} training seeds")
     out["robust_gated"] = [one("robust-gated", "robust", s, GATED) for s in seeds]
+    rep.log(f"  robust with the wide altitude term: {len(seeds)} training seeds")
+    out["robust_wide"] = [one("robust-wide", "robust", s, WIDE) for s in seeds]
+    # every robust and wide controller in more wind flights, the ideal hold in the same series
+    n = 4 if quick else WIND_FLIGHTS
+    out["wind_flights"] = {
+        arm: [wind_flights(t.run / "best.npz", seconds, n, rep.threads) for t in out[arm]]
+        for arm in ("robust", "robust_wide")}
+    w = test_updrafts(seconds, sim.individual_seeds(IDEAL_SEED, n))
+    out["wind_flights"]["ideal"] = {
+        f"{c:g}": ideal_hold(w, 0.01, c, np.inf)[0].tolist()
+        for c in (round(thin["upright_climb"]["climb_m_s"], 2), 1.0)}
     # station keeping with no training: the gated hover controllers steered to the point
     out["steered"] = [tested("steered", g.seed, g.run, steered(g.run), g.train_wall_s)
                       for g in out["robust_gated"]]
@@ -339,6 +355,16 @@ def run(rep, quick: bool) -> dict:
         rep.log(f"  ablation: {name}")
         out["ablation"][name] = one(slug, "robust", seeds[0], {**overrides, "generations": at})
     return out
+
+
+def wind_flights(controller: Path, seconds: float, n: int, threads=None) -> dict:
+    """``controller`` in ``n`` flights of the wind test, with the turbulence series of
+    ``ideal_holds``' first ``n`` other flights (``tombo eval --episodes n --seed IDEAL_SEED``):
+    each flight's airtime [s] and altitude RMS error [m]."""
+    wind = test_winds(seconds)["wind"]
+    r = evaluate_controller(controller, duration=seconds, drag="random", seed=IDEAL_SEED,
+                            wind=wind, episodes=n, threads=threads)
+    return {k: r["per_episode"][k] for k in ("airtime_s", "altitude_rmse_m")}
 
 
 def steered(run: Path) -> Path:
@@ -475,6 +501,7 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
     at = results["ablation_generations"]
     lines += _reserve_lines(results)
     lines += _ideal_lines(results)
+    lines += _wide_lines(results)
     lines += ["### Ablation: the robust preset with one knob removed (training seed 0)", "",
               f"Each row trains {at} generations (the robust preset's own row is its run's "
               f"controller after {at} generations): the same budget, one knob removed (a row "
@@ -614,6 +641,69 @@ def _gate_lines(results: dict, trained: dict) -> list[str]:
               + "; station keeping "
               + ("gates" if trained["station"]["task"]["upright_gate"] else "does not") + ".",
               ""]
+    return lines
+
+
+def _wide_lines(results: dict) -> list[str]:
+    """The robust preset against the same with the wide altitude term, every training seed, in
+    the tests and in more wind flights, beside the ideal hold in those flights' series."""
+    seconds = results["seconds"]
+    plain, wide = results["robust"], results["robust_wide"]
+    flights = results["wind_flights"]
+    task = _trained(wide[0])["task"]
+    sharp = 1.0 / ((2.0 / task["tolerance"]) ** 2 + 1.0)
+
+    def cell(r: dict) -> str:
+        return f"{r['airtime_s']:.1f} / {r['altitude_rmse_m']:.3f}"
+
+    def more(f: dict) -> str:
+        air = np.asarray(f["airtime_s"])
+        return f"{int(np.sum(air >= seconds - 1e-6))} / {np.median(air):.1f}"
+
+    n = len(flights["robust"][0]["airtime_s"])
+    lines = ["### Surviving the downdrafts: a wide altitude term", "",
+             "The robust controllers fall in wind long before the ideal hold at their climb "
+             f"would (above). Under the robust preset's {task['tolerance']:g} m tolerance the "
+             f"altitude term pays a flight 2 m low {sharp:.3f} of its value at 10 m, and one on "
+             "the ground next to nothing: nothing in Eq. 2 pays for fighting a downdraft once "
+             "it has carried the flight a metre off. `task.w_wide` adds a second altitude term "
+             f"of the same shape with a tolerance of its own (here w = {task['w_wide']:g}, "
+             f"{task['wide_tolerance']:g} m" +
+             (": the seed's own Eq. 2 term" if task["wide_tolerance"] == 1.0 else "") +
+             ", beside the sharp term). The robust preset with it, trained with the same seeds, "
+             f"in the same tests, and in {n} more wind flights each (the wind test with other "
+             "turbulence series and drag points: those of the ideal hold's first other flights) "
+             f"(airtime [s] / altitude RMS [m]; more flights: how many fly the whole "
+             f"{seconds:g} s / median airtime [s]):", "",
+             "| training seed | still air | wind | more wind flights | wide: training wall [s] "
+             "| wide: still air | wide: wind | wide: more wind flights |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for t, w, ft, fw in zip(plain, wide, flights["robust"], flights["robust_wide"],
+                            strict=True):
+        lines.append(f"| {t.seed} | {cell(t.tests['still air'])} | {cell(t.tests['wind'])} | "
+                     f"{more(ft)} | {w.train_wall_s:.0f} | {cell(w.tests['still air'])} | "
+                     f"{cell(w.tests['wind'])} | {more(fw)} |")
+
+    def pooled(arm: str) -> tuple[int, int, float]:
+        air = np.concatenate([f["airtime_s"] for f in flights[arm]])
+        rms = np.concatenate([f["altitude_rmse_m"] for f in flights[arm]])
+        up = air >= seconds - 1e-6
+        return int(up.sum()), int((up & (rms <= TARGET_RMSE_M)).sum()), float(np.median(air))
+
+    still = [sum(passed(t, "still air", seconds) for t in rows) for rows in (plain, wide)]
+    wind = [sum(passed(t, "wind", seconds) for t in rows) for rows in (plain, wide)]
+    (up0, ok0, m0), (up1, ok1, m1) = pooled("robust"), pooled("robust_wide")
+    total = n * len(plain)
+    ideal = "; ".join(
+        f"at {c} m/s {int(np.sum(np.asarray(a) >= seconds - 1e-6))} of {n}, median "
+        f"{np.median(a):.1f} s" for c, a in flights["ideal"].items())
+    lines += ["", f"Still air: the whole test within {TARGET_RMSE_M} m in {still[0]} of "
+              f"{len(plain)} seeds, {still[1]} of {len(wide)} with the wide term; the wind test: "
+              f"{wind[0]} and {wind[1]} of 5. The more wind flights: the whole {seconds:g} s "
+              f"in {up0} of {total} without the wide term, {up1} of {total} with it (within "
+              f"{TARGET_RMSE_M} m RMS: {ok0} and {ok1}), median airtime {m0:.1f} s and "
+              f"{m1:.1f} s. The ideal hold in the same {n} series: {ideal}. Training wall with "
+              f"the wide term: at most {max(t.train_wall_s for t in wide):.0f} s per seed.", ""]
     return lines
 
 
@@ -769,7 +859,8 @@ def summary(results: dict) -> dict:
             "ideal": results["ideal"], "robust_split": results["robust_split"],
             **{p: [flat(t) for t in results[p]]
                for p in ("robust", "station", "robust_latest_mean", "robust_gated",
-                         "steered")},
+                         "steered", "robust_wide")},
+            "wind_flights": results["wind_flights"],
             "ablation": {k: flat(t) for k, t in results["ablation"].items()},
             "ablation_base": flat(results["ablation_base"]),
             "ablation_generations": results["ablation_generations"]}

@@ -15,6 +15,12 @@ altitude    1 / ((dis_i / tol)^2 + 1)                              w1 = 225, tol
 upright     YDot_i = body up . world up                            w2 = 2
 ==========  =====================================================  =============
 
+With ``w_wide`` > 0 (beyond the seed) a second altitude term of the same shape and a wider
+tolerance, w_wide / ((dis_i / wide_tolerance)^2 + 1), is added: under a tolerance much tighter
+than the distances the wind carries a flight off, the sharp term gives almost nothing to a
+flight 2 m low and to one on the ground alike, so that nothing in it pays for surviving a
+downdraft; the wide term does (``wide_tolerance`` = 1 m is the seed's own Eq. 2 term).
+
 With ``upright_gate`` (beyond the seed) the altitude term counts at each step only as much as
 the body is upright: w1 max(0, YDot_i) / ((dis_i / tol)^2 + 1). Under Eq. 2 a controller that
 tumbles through 10 m scores nearly as well as one that hovers upright (w2 = 2 against
@@ -36,6 +42,7 @@ TARGET_ALTITUDE = 10.0  # seed §4.1: target altitude 10 m
 W1 = 225.0  # seed §4.2: w1 = 225
 W2 = 2.0  # seed §4.2: w2 = 2
 TOLERANCE = 1.0  # seed §4.2: Eq. 2's 1 / (dis^2 + 1), half at 1 m off
+W_WIDE = 0.0  # beyond the seed: the wide altitude term's weight; 0: none (the seed's Eq. 2)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,12 +53,15 @@ class HoverTask:
     w2: float = W2
     tolerance: float = TOLERANCE
     upright_gate: bool = False
+    w_wide: float = W_WIDE
+    wide_tolerance: float = TOLERANCE
 
     def __post_init__(self):
-        for key in ("target_altitude", "w1", "w2"):
+        for key in ("target_altitude", "w1", "w2", "w_wide"):
             if not np.isfinite(getattr(self, key)):
                 raise ValueError(f"task {key} must be a finite number")
         check_tolerance(self.tolerance)
+        check_tolerance(self.wide_tolerance, "wide_tolerance")
 
     @property
     def target(self) -> tuple[float, float, float]:
@@ -60,12 +70,9 @@ class HoverTask:
 
     def terms(self, result) -> dict[str, np.ndarray]:
         """Each weighted term, summed over the episode's control steps, (P,) each."""
-        dis = (result.altitude - self.target_altitude) / self.tolerance
-        return {
-            "altitude": self.w1 * np.sum(gate(result, self.upright_gate) / (dis * dis + 1.0),
-                                         axis=1),
-            "upright": self.w2 * np.sum(result.up_dot, axis=1),
-        }
+        g = gate(result, self.upright_gate)
+        return {**altitude_terms(self, result, g),
+                "upright": self.w2 * np.sum(result.up_dot, axis=1)}
 
     def fitness(self, result) -> np.ndarray:
         value = sum(self.terms(result).values())
@@ -74,6 +81,19 @@ class HoverTask:
     def metrics(self, result) -> dict[str, np.ndarray]:
         """Per-individual figures for reports: airtime, altitude error, uprightness."""
         return flight_metrics(result, self.target_altitude)
+
+
+def altitude_terms(task, result, g) -> dict[str, np.ndarray]:
+    """The altitude term, and the wide one where ``task.w_wide`` is set, (P,) each, with the
+    upright gate's factor ``g``."""
+    dz = result.altitude - task.target_altitude
+    terms = {}
+    for name, weight, tol in (("altitude", task.w1, task.tolerance),
+                              ("altitude_wide", task.w_wide, task.wide_tolerance)):
+        if name == "altitude" or weight != 0.0:
+            d = dz / tol
+            terms[name] = weight * np.sum(g / (d * d + 1.0), axis=1)
+    return terms
 
 
 def gate(result, on: bool):

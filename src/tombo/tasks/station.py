@@ -23,6 +23,7 @@ position    1 / ((dh_i / tol_h)^2 + (dz_i / tol)^2 + 1)             w3 = 225
 upright     YDot_i                                                 w2 = 2 (seed's)
 ==========  =====================================================  ==================
 
+``w_wide`` and ``wide_tolerance`` add the wide altitude term of ``tombo.tasks.hover``.
 With ``upright_gate`` both the altitude and the position term count at each step only as much
 as the body is upright, max(0, YDot_i) (``tombo.tasks.hover``). A failed simulation scores
 ``-inf``. Its controllers want the ``station`` observations (the
@@ -40,6 +41,8 @@ from tombo.tasks.hover import (
     TOLERANCE,
     W1,
     W2,
+    W_WIDE,
+    altitude_terms,
     check_tolerance,
     flight_metrics,
     gate,
@@ -60,6 +63,8 @@ class StationTask:
     tolerance: float = TOLERANCE
     position_tolerance: float = TOLERANCE
     upright_gate: bool = False
+    w_wide: float = W_WIDE
+    wide_tolerance: float = TOLERANCE
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
@@ -67,6 +72,7 @@ class StationTask:
                 raise ValueError(f"task {f.name} must be a finite number")
         check_tolerance(self.tolerance)
         check_tolerance(self.position_tolerance, "position_tolerance")
+        check_tolerance(self.wide_tolerance, "wide_tolerance")
 
     @property
     def target(self) -> tuple[float, float, float]:
@@ -79,7 +85,7 @@ class StationTask:
         d2 = dh2 / self.position_tolerance**2 + dz * dz  # the distance's square, in tolerances
         g = gate(result, self.upright_gate)
         return {
-            "altitude": self.w1 * np.sum(g / (dz * dz + 1.0), axis=1),
+            **altitude_terms(self, result, g),
             "position": self.w3 * np.sum(g / (d2 + 1.0), axis=1),
             "upright": self.w2 * np.sum(result.up_dot, axis=1),
         }
