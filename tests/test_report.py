@@ -187,6 +187,15 @@ def test_a_stale_steered_controller_is_refused(tmp_path):
                                                "episode.validation_flights": 1}), run)
     path = steered(run)
     assert steered(run) == path  # this code's steering: reused
+    # one written before a config key was added (its config text lacks the key): reused
+    have = runs.load_controller(path)
+    text = "\n".join(line for line in have["config_toml"].splitlines()
+                     if not line.startswith("w_wide ="))
+    assert text != have["config_toml"]
+    path.unlink()
+    runs.save_controller(path, have["genome"], text, fitness=have["fitness"],
+                         generation=have["generation"])
+    assert steered(run) == path
     path.unlink()
     steering.steer(run, path, gain=0.3)  # another gain than the default
     with pytest.raises(runs.RunError, match="not this code's steering"):

@@ -370,6 +370,7 @@ def wind_flights(controller: Path, seconds: float, n: int, threads=None) -> dict
 def steered(run: Path) -> Path:
     """A run's kept controller steered to the point (``tombo.steering`` with its defaults),
     as a controller file in the run (one there already must be that controller)."""
+    from tombo import config as cfg
     from tombo import steering
 
     path = run / "steered.npz"
@@ -377,7 +378,9 @@ def steered(run: Path) -> Path:
         return steering.steer(run / "best.npz", path)
     genome, text, _ = steering.steered(run / "best.npz")
     have = runs.load_controller(path)
-    if not (np.array_equal(have["genome"], genome) and have["config_toml"] == text):
+    # the configs compared as loaded (a file from before a new config key lacks it as text)
+    if not (np.array_equal(have["genome"], genome)
+            and cfg.identity(cfg.loads(have["config_toml"])) == cfg.identity(cfg.loads(text))):
         raise runs.RunError(f"{path} is not this code's steering of {run / 'best.npz'}; "
                             "remove it to steer again")
     return path

@@ -13,6 +13,7 @@ term        per control step                                       weight
 ==========  =====================================================  =============
 altitude    1 / ((dis_i / tol)^2 + 1)                              w1 = 225, tol = 1 m
 upright     YDot_i = body up . world up                            w2 = 2
+wide        1 / ((dis_i / wide_tolerance)^2 + 1), beyond the seed  w_wide = 0: none
 ==========  =====================================================  =============
 
 With ``w_wide`` > 0 (beyond the seed) a second altitude term of the same shape and a wider
