@@ -659,9 +659,11 @@ def _wide_lines(results: dict) -> list[str]:
     def cell(r: dict) -> str:
         return f"{r['airtime_s']:.1f} / {r['altitude_rmse_m']:.3f}"
 
+    def whole(airtimes) -> np.ndarray:  # which flights last the whole test
+        return np.asarray(airtimes) >= seconds - 1e-6
+
     def more(f: dict) -> str:
-        air = np.asarray(f["airtime_s"])
-        return f"{int(np.sum(air >= seconds - 1e-6))} / {np.median(air):.1f}"
+        return f"{int(whole(f['airtime_s']).sum())} / {np.median(f['airtime_s']):.1f}"
 
     n = len(flights["robust"][0]["airtime_s"])
     lines = ["### Surviving the downdrafts: a wide altitude term", "",
@@ -690,7 +692,7 @@ def _wide_lines(results: dict) -> list[str]:
     def pooled(arm: str) -> tuple[int, int, float]:
         air = np.concatenate([f["airtime_s"] for f in flights[arm]])
         rms = np.concatenate([f["altitude_rmse_m"] for f in flights[arm]])
-        up = air >= seconds - 1e-6
+        up = whole(air)
         return int(up.sum()), int((up & (rms <= TARGET_RMSE_M)).sum()), float(np.median(air))
 
     still = [sum(passed(t, "still air", seconds) for t in rows) for rows in (plain, wide)]
@@ -698,12 +700,13 @@ def _wide_lines(results: dict) -> list[str]:
     (up0, ok0, m0), (up1, ok1, m1) = pooled("robust"), pooled("robust_wide")
     total = n * len(plain)
     ideal = "; ".join(
-        f"at {c} m/s {int(np.sum(np.asarray(a) >= seconds - 1e-6))} of {n}, median "
+        f"at {c} m/s {int(whole(a).sum())} of {n}, median "
         f"{np.median(a):.1f} s" for c, a in flights["ideal"].items())
     lines += ["", f"Still air: the whole test within {TARGET_RMSE_M} m in {still[0]} of "
-              f"{len(plain)} seeds, {still[1]} of {len(wide)} with the wide term; the wind test: "
-              f"{wind[0]} and {wind[1]} of 5. The more wind flights: the whole {seconds:g} s "
-              f"in {up0} of {total} without the wide term, {up1} of {total} with it (within "
+              f"{len(plain)} seeds, {still[1]} of {len(wide)} with the wide term; the wind "
+              f"test: {wind[0]} and {wind[1]} of {len(plain)}. The more wind flights: the "
+              f"whole {seconds:g} s in {up0} of {total} without the wide term, {up1} of "
+              f"{total} with it (within "
               f"{TARGET_RMSE_M} m RMS: {ok0} and {ok1}), median airtime {m0:.1f} s and "
               f"{m1:.1f} s. The ideal hold in the same {n} series: {ideal}. Training wall with "
               f"the wide term: at most {max(t.train_wall_s for t in wide):.0f} s per seed.", ""]

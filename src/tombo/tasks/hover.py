@@ -88,12 +88,14 @@ def altitude_terms(task, result, g) -> dict[str, np.ndarray]:
     """The altitude term, and the wide one where ``task.w_wide`` is set, (P,) each, with the
     upright gate's factor ``g``."""
     dz = result.altitude - task.target_altitude
-    terms = {}
-    for name, weight, tol in (("altitude", task.w1, task.tolerance),
-                              ("altitude_wide", task.w_wide, task.wide_tolerance)):
-        if name == "altitude" or weight != 0.0:
-            d = dz / tol
-            terms[name] = weight * np.sum(g / (d * d + 1.0), axis=1)
+
+    def term(weight: float, tolerance: float) -> np.ndarray:
+        d = dz / tolerance
+        return weight * np.sum(g / (d * d + 1.0), axis=1)
+
+    terms = {"altitude": term(task.w1, task.tolerance)}
+    if task.w_wide != 0.0:
+        terms["altitude_wide"] = term(task.w_wide, task.wide_tolerance)
     return terms
 
 
