@@ -76,6 +76,14 @@ def test_reproduce_only_beyond(tmp_path):
     import json
     flights = json.loads((out / "results.json").read_text())["beyond"]["wind_flights"]
     assert [len(f["airtime_s"]) for f in flights["robust_wide"]] == [4, 4]
+    ladder = report.split("### How much wind they fly in")[1].split("###")[0]
+    assert "| none | wide |" in ladder and "| light (sigma_w 0.77 m/s) | robust |" in ladder
+    assert "| moderate (sigma_w 1.54 m/s, the wind test) | ideal hold, " in ladder
+    lighter = json.loads((out / "results.json").read_text())["beyond"]["ladder"]
+    assert set(lighter) == {"none", "light"}
+    assert [len(lighter[k]["robust_wide"]) for k in lighter] == [2, 2]
+    # no turbulence and the gust across (no vertical wind): the ideal hold never leaves 10 m
+    assert lighter["none"]["ideal"]["holds"][0]["rmse_m"] == [0.0] * 5
     for run in (out / "runs").glob("robust-seed*"):  # each run validated its means
         assert (run / "validation.csv").exists() and (run / "mean_latest.npz").exists()
     bad = subprocess.run([*cmd, "--only", "beyond,loops"], capture_output=True, text=True)
@@ -159,6 +167,24 @@ def test_split_winds_are_the_parts_of_the_wind_test():
     steady = np.array([-2.0, 0.0])  # before the gust (at 150 s): the steady wind alone
     np.testing.assert_array_equal(vertical[..., :2], np.broadcast_to(steady, (2000, 2, 2)))
     assert (horizontal[..., 2] == 0).all() and whole[..., 2].std() > 1.0
+
+
+def test_lighter_winds_are_the_wind_test_with_its_turbulence_scaled():
+    import numpy as np
+
+    from tombo import sim
+    from tombo.report.beyond import lighter_winds, test_winds
+    from tombo.wind import Wind
+
+    seeds = sim.individual_seeds(3001, 2)
+    test, none, light = (np.array([f.next() for _ in range(2000)]) for f in
+                         (Wind(w, seeds, 0.01) for w in (test_winds(300.0)["wind"],
+                                                         *lighter_winds(300.0).values())))
+    steady = np.array([-2.0, 0.0, 0.0])  # before the gust (at 150 s): the steady wind alone
+    np.testing.assert_array_equal(none, np.broadcast_to(steady, (2000, 2, 3)))
+    # light is the turbulence of a 15-knot wind at 20 ft, moderate a 30-knot one's: half
+    np.testing.assert_allclose(light - steady, (test - steady) / 2, rtol=0, atol=1e-12)
+    assert test[..., 2].std() > 1.0
 
 
 def test_reproduce_never_reuses_a_run_of_another_config(tmp_path):

@@ -59,6 +59,10 @@ WIDE = {"task.w_wide": 225.0, "task.wide_tolerance": 3.0}
 # with the turbulence series (and drag points) of ideal_holds' first other flights
 WIND_FLIGHTS = 16
 
+# how much wind the robust controllers fly in: the wind test with these Dryden levels instead
+# of its own moderate one (MIL-F-8785C: light is the turbulence of a 15-knot wind at 20 ft)
+LIGHTER = ("none", "light")
+
 # the robust preset with one knob removed (config overrides)
 ABLATION = {
     # with the near-hover trim of the 2 mm wings (the thin wings' trim sinks on them)
@@ -216,25 +220,32 @@ def ideal_hold(w: np.ndarray, dt: float, climb: float, sink: float,
     return airtime, np.sqrt(sq / np.round(airtime / dt))
 
 
-def test_updrafts(seconds: float, seeds: np.ndarray, dt: float = 0.01) -> np.ndarray:
-    """The vertical wind (T, n) [m/s] of the wind test's turbulence, for simulation seeds
-    ``seeds`` (those of ``tombo eval --seed S``: ``sim.individual_seeds(S, 1)``)."""
+def test_updrafts(seconds: float, seeds: np.ndarray, dt: float = 0.01,
+                  turbulence: str | None = None) -> np.ndarray:
+    """The vertical wind (T, n) [m/s] of the wind test's turbulence (or of the wind test with
+    another Dryden level, ``turbulence``), for simulation seeds ``seeds`` (those of ``tombo
+    eval --seed S``: ``sim.individual_seeds(S, 1)``)."""
     from tombo.wind import Wind
 
-    field = Wind(test_winds(seconds)["wind"], np.asarray(seeds, dtype=np.uint64), dt)
+    wind = test_winds(seconds)["wind"]
+    if turbulence is not None:
+        wind = dataclasses.replace(wind, turbulence=turbulence)
+    field = Wind(wind, np.asarray(seeds, dtype=np.uint64), dt)
     return np.array([field.next()[:, 2] for _ in range(int(round(seconds / dt)))])
 
 
 def ideal_holds(seconds: float, climbs: tuple[float, ...], sink: float = np.inf,
-                others: int = 200) -> dict:
+                others: int = 200, turbulence: str | None = None) -> dict:
     """``ideal_hold`` in the wind test's vertical turbulence for each climb in ``climbs``:
     per wind test flight of ``SEEDS`` (the very series those flights met), and the share of
     ``others`` flights with other seeds that stay up the whole test (and within
     ``TARGET_RMSE_M``). By default the flyer may sink as fast as it likes (generous: an
-    updraft never lifts it off 10 m; only the downdrafts faster than its climb do)."""
+    updraft never lifts it off 10 m; only the downdrafts faster than its climb do).
+    ``turbulence``: the wind test with another Dryden level than its own."""
     tests = np.concatenate([sim.individual_seeds(TEST_SEED_WIND + s, 1) for s in SEEDS])
-    w_tests = test_updrafts(seconds, tests)
-    w_others = test_updrafts(seconds, sim.individual_seeds(IDEAL_SEED, others))
+    w_tests = test_updrafts(seconds, tests, turbulence=turbulence)
+    w_others = test_updrafts(seconds, sim.individual_seeds(IDEAL_SEED, others),
+                             turbulence=turbulence)
     out = []
     for climb in climbs:
         air, rms = ideal_hold(w_tests, 0.01, climb, sink)
@@ -254,6 +265,13 @@ def test_winds(seconds: float) -> dict[str, WindConfig]:
         "wind": WindConfig(steady=(-TEST_WIND, 0.0, 0.0), turbulence="moderate",
                            gusts=(Gust((0.0, TEST_GUST, 0.0), gust_at, TEST_GUST_SECONDS),)),
     }
+
+
+def lighter_winds(seconds: float) -> dict[str, WindConfig]:
+    """The wind test with each Dryden level of ``LIGHTER`` instead of its own (the same steady
+    wind and gust; with the same seed the same random stream, scaled)."""
+    wind = test_winds(seconds)["wind"]
+    return {level: dataclasses.replace(wind, turbulence=level) for level in LIGHTER}
 
 
 def split_winds(seconds: float) -> dict[str, WindConfig]:
@@ -331,14 +349,21 @@ def run(rep, quick: bool) -> dict:
     out["steered"] = [tested("steered", g.seed, g.run, steered(g.run), g.train_wall_s)
                       for g in out["robust_gated"]]
     # which part of the wind brings them down: the robust controllers in each part alone
-    out["robust_split"] = []
-    for t in out["robust"]:
-        row = {}
-        for name, wind in split_winds(seconds).items():
-            r = evaluate_controller(t.run / "best.npz", duration=seconds, drag="random",
-                                    seed=TEST_SEED_WIND + t.seed, wind=wind, threads=rep.threads)
-            row[name] = {k: r[k] for k in ("airtime_s", "altitude_rmse_m")}
-        out["robust_split"].append(row)
+    def windy(t: Tested, wind: WindConfig) -> dict:  # t's controller in the wind test's stead
+        r = evaluate_controller(t.run / "best.npz", duration=seconds, drag="random",
+                                seed=TEST_SEED_WIND + t.seed, wind=wind, threads=rep.threads)
+        return {k: r[k] for k in ("airtime_s", "altitude_rmse_m")}
+
+    out["robust_split"] = [{name: windy(t, wind) for name, wind in split_winds(seconds).items()}
+                           for t in out["robust"]]
+    # how much wind they fly in: the wind test with lighter turbulence, and the ideal hold at
+    # the free upright climb in each
+    upright = (round(thin["upright_climb"]["climb_m_s"], 2),)
+    out["ladder"] = {}
+    for level, wind in lighter_winds(seconds).items():
+        out["ladder"][level] = {arm: [windy(t, wind) for t in out[arm]]
+                                for arm in ("robust", "robust_wide")}
+        out["ladder"][level]["ideal"] = ideal_holds(seconds, upright, turbulence=level)
     # what the validated pick (episode.keep) changes: the same runs' last CMA-ES mean
     out["robust_latest_mean"] = [tested("robust-latest-mean", t.seed, t.run, latest_mean(t.run),
                                         t.train_wall_s) for t in out["robust"]]
@@ -505,6 +530,7 @@ def markdown(results: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
     lines += _reserve_lines(results)
     lines += _ideal_lines(results)
     lines += _wide_lines(results)
+    lines += _ladder_lines(results)
     lines += ["### Ablation: the robust preset with one knob removed (training seed 0)", "",
               f"Each row trains {at} generations (the robust preset's own row is its run's "
               f"controller after {at} generations): the same budget, one knob removed (a row "
@@ -713,6 +739,66 @@ def _wide_lines(results: dict) -> list[str]:
     return lines
 
 
+def _ladder_lines(results: dict) -> list[str]:
+    """The robust controllers, with and without the wide term, in the wind test with lighter
+    turbulence than its own, beside the ideal hold at the free upright climb in each."""
+    from tombo.wind import KNOT, W20_KNOTS
+
+    seconds = results["seconds"]
+    up = results["reserve"]["models"][-1]["upright_climb"]["climb_m_s"]
+    test = test_winds(seconds)["wind"]
+    own = {arm: [{k: t.tests["wind"][k] for k in ("airtime_s", "altitude_rmse_m")}
+                 for t in results[arm]] for arm in ("robust", "robust_wide")}
+    own["ideal"] = {**results["ideal"], "holds": [
+        next(r for r in results["ideal"]["holds"] if abs(r["climb_m_s"] - up) < 0.006)]}
+    levels = {**results["ladder"], test.turbulence: own}
+
+    def name(level: str) -> str:
+        if level not in W20_KNOTS:
+            return level
+        sigma_w = dataclasses.replace(test, turbulence=level).dryden()[0][2]
+        return (f"{level} (sigma_w {sigma_w:.2f} m/s" +
+                (", the wind test)" if level == test.turbulence else ")"))
+
+    def met(airtimes, rmses) -> int:
+        return int(np.sum((np.asarray(airtimes) >= seconds - 1e-6) &
+                          (np.asarray(rmses) <= TARGET_RMSE_M)))
+
+    seeds = [t.seed for t in results["robust"]]
+    sigma_w = test.dryden()[0][2]
+    lines = ["### How much wind they fly in", "",
+             f"The wind test's turbulence is MIL-F-8785C's low-altitude "
+             f"\"{test.turbulence}\" level, that of a {W20_KNOTS[test.turbulence]:g}-knot "
+             f"({W20_KNOTS[test.turbulence] * KNOT:.1f} m/s) wind at 20 ft, here beside a "
+             f"{TEST_WIND:g} m/s steady wind; its vertical intensity, sigma_w "
+             f"{sigma_w:.2f} m/s, is {'above' if sigma_w > up else 'below'} the free upright "
+             f"climb ({up:.2f} m/s). The robust controllers (wide: with the wide altitude term) "
+             "in the wind test with lighter turbulence (the same steady wind, gust, test seeds "
+             "and drag points; the same random series, scaled), and the ideal hold at the free "
+             f"upright climb in the same series (airtime [s] / altitude RMS [m]; the ideal "
+             f"hold's target column adds its share of {results['ideal']['others']} other "
+             "series):", "",
+             "| turbulence | controller | " + " | ".join(f"seed {s}" for s in seeds) +
+             f" | the whole {seconds:g} s within {TARGET_RMSE_M} m |",
+             "| --- | --- | " + " | ".join("---" for _ in seeds) + " | --- |"]
+    pick = [SEEDS.index(s) for s in seeds]  # the ideal hold flew every seed's test series
+    for level, rows in levels.items():
+        hold = rows["ideal"]["holds"][0]
+        for label, air, rms in (
+                ("robust", *zip(*((r["airtime_s"], r["altitude_rmse_m"])
+                                  for r in rows["robust"]), strict=True)),
+                ("wide", *zip(*((r["airtime_s"], r["altitude_rmse_m"])
+                                for r in rows["robust_wide"]), strict=True)),
+                (f"ideal hold, {up:.2f} m/s", [hold["airtime_s"][i] for i in pick],
+                 [hold["rmse_m"][i] for i in pick])):
+            lines.append(f"| {name(level)} | {label} | " + " | ".join(
+                f"{a:.1f} / {r:.3f}" for a, r in zip(air, rms, strict=True)) +
+                f" | {met(air, rms)} of {len(air)}" +
+                (f"; {100 * hold['others_target']:.0f} %" if label.startswith("ideal") else "")
+                + " |")
+    return [*lines, ""]
+
+
 def _station_sees(config: dict) -> str:
     """What the station preset's network reads, in words."""
     seen = config["network"]["observations"]
@@ -866,7 +952,7 @@ def summary(results: dict) -> dict:
             **{p: [flat(t) for t in results[p]]
                for p in ("robust", "station", "robust_latest_mean", "robust_gated",
                          "steered", "robust_wide")},
-            "wind_flights": results["wind_flights"],
+            "wind_flights": results["wind_flights"], "ladder": results["ladder"],
             "ablation": {k: flat(t) for k, t in results["ablation"].items()},
             "ablation_base": flat(results["ablation_base"]),
             "ablation_generations": results["ablation_generations"]}
