@@ -781,21 +781,20 @@ def _ladder_lines(results: dict) -> list[str]:
              "| turbulence | controller | " + " | ".join(f"seed {s}" for s in seeds) +
              f" | the whole {seconds:g} s within {TARGET_RMSE_M} m |",
              "| --- | --- | " + " | ".join("---" for _ in seeds) + " | --- |"]
+    def columns(flights: list[dict]) -> tuple[list, list]:
+        return [f["airtime_s"] for f in flights], [f["altitude_rmse_m"] for f in flights]
+
     pick = [SEEDS.index(s) for s in seeds]  # the ideal hold flew every seed's test series
     for level, rows in levels.items():
         hold = rows["ideal"]["holds"][0]
-        for label, air, rms in (
-                ("robust", *zip(*((r["airtime_s"], r["altitude_rmse_m"])
-                                  for r in rows["robust"]), strict=True)),
-                ("wide", *zip(*((r["airtime_s"], r["altitude_rmse_m"])
-                                for r in rows["robust_wide"]), strict=True)),
-                (f"ideal hold, {up:.2f} m/s", [hold["airtime_s"][i] for i in pick],
-                 [hold["rmse_m"][i] for i in pick])):
+        ideal = [hold["airtime_s"][i] for i in pick], [hold["rmse_m"][i] for i in pick]
+        for label, (air, rms), share in (
+                ("robust", columns(rows["robust"]), ""),
+                ("wide", columns(rows["robust_wide"]), ""),
+                (f"ideal hold, {up:.2f} m/s", ideal, f"; {100 * hold['others_target']:.0f} %")):
             lines.append(f"| {name(level)} | {label} | " + " | ".join(
                 f"{a:.1f} / {r:.3f}" for a, r in zip(air, rms, strict=True)) +
-                f" | {met(air, rms)} of {len(air)}" +
-                (f"; {100 * hold['others_target']:.0f} %" if label.startswith("ideal") else "")
-                + " |")
+                f" | {met(air, rms)} of {len(air)}{share} |")
     return [*lines, ""]
 
 
