@@ -14,7 +14,9 @@ not used in training:
 Targets (the issue's): airtime = the whole test for at least 4 of 5 seeds with altitude RMS
 error <= 0.3 m, in both conditions, and <= 15 min of training per seed on 2 cores. The ablation
 trains the robust preset (training seed 0) with one knob removed (or added) at a time and runs
-the same two tests.
+the same two tests. Beside them: why the wind brings the flights down (its parts alone, the
+wings' reserve, an ideal altitude hold) and how much wind the controllers fly in (the wind
+test with no and with light turbulence, ``LIGHTER``).
 """
 
 from __future__ import annotations
@@ -349,7 +351,7 @@ def run(rep, quick: bool) -> dict:
     out["steered"] = [tested("steered", g.seed, g.run, steered(g.run), g.train_wall_s)
                       for g in out["robust_gated"]]
     # which part of the wind brings them down: the robust controllers in each part alone
-    def windy(t: Tested, wind: WindConfig) -> dict:  # t's controller in the wind test's stead
+    def windy(t: Tested, wind: WindConfig) -> dict:  # t's controller in another wind
         r = evaluate_controller(t.run / "best.npz", duration=seconds, drag="random",
                                 seed=TEST_SEED_WIND + t.seed, wind=wind, threads=rep.threads)
         return {k: r[k] for k in ("airtime_s", "altitude_rmse_m")}
