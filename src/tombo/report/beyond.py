@@ -252,10 +252,9 @@ def ideal_holds(seconds: float, climbs: tuple[float, ...], sink: float = np.inf,
     for climb in climbs:
         air, rms = ideal_hold(w_tests, 0.01, climb, sink)
         air2, rms2 = ideal_hold(w_others, 0.01, climb, sink)
-        up = air2 >= seconds - 1e-9
         out.append({"climb_m_s": climb, "airtime_s": air.tolist(), "rmse_m": rms.tolist(),
-                    "others_up": float(up.mean()),
-                    "others_target": float((up & (rms2 <= TARGET_RMSE_M)).mean())})
+                    "others_up": float(whole(air2, seconds).mean()),
+                    "others_target": float(on_target(air2, rms2, seconds).mean())})
     return {"sink_m_s": None if np.isinf(sink) else sink, "others": others,
             "sigma_w": float(w_others.std()), "holds": out}
 
@@ -440,9 +439,19 @@ def upside_down(report: dict) -> float:
     return float(np.mean(world_up_in_body(traj.qpos[airborne])[:, 2] < 0.0))
 
 
+def whole(airtimes, seconds: float) -> np.ndarray:
+    """Which flights (airtimes [s]) last the whole test of ``seconds``."""
+    return np.asarray(airtimes) >= seconds - 1e-6
+
+
+def on_target(airtimes, rmses, seconds: float) -> np.ndarray:
+    """Which flights meet the target: the whole test, within ``TARGET_RMSE_M`` RMS."""
+    return whole(airtimes, seconds) & (np.asarray(rmses) <= TARGET_RMSE_M)
+
+
 def passed(t: Tested, condition: str, seconds: float) -> bool:
     r = t.tests[condition]
-    return r["airtime_s"] >= seconds - 1e-6 and r["altitude_rmse_m"] <= TARGET_RMSE_M
+    return bool(on_target(r["airtime_s"], r["altitude_rmse_m"], seconds))
 
 
 def _trained(t: Tested) -> dict:
@@ -687,11 +696,8 @@ def _wide_lines(results: dict) -> list[str]:
     def cell(r: dict) -> str:
         return f"{r['airtime_s']:.1f} / {r['altitude_rmse_m']:.3f}"
 
-    def whole(airtimes) -> np.ndarray:  # which flights last the whole test
-        return np.asarray(airtimes) >= seconds - 1e-6
-
     def more(f: dict) -> str:
-        return f"{int(whole(f['airtime_s']).sum())} / {np.median(f['airtime_s']):.1f}"
+        return f"{int(whole(f['airtime_s'], seconds).sum())} / {np.median(f['airtime_s']):.1f}"
 
     n = len(flights["robust"][0]["airtime_s"])
     lines = ["### Surviving the downdrafts: a wide altitude term", "",
@@ -720,15 +726,15 @@ def _wide_lines(results: dict) -> list[str]:
     def pooled(arm: str) -> tuple[int, int, float]:
         air = np.concatenate([f["airtime_s"] for f in flights[arm]])
         rms = np.concatenate([f["altitude_rmse_m"] for f in flights[arm]])
-        up = whole(air)
-        return int(up.sum()), int((up & (rms <= TARGET_RMSE_M)).sum()), float(np.median(air))
+        return (int(whole(air, seconds).sum()), int(on_target(air, rms, seconds).sum()),
+                float(np.median(air)))
 
     still = [sum(passed(t, "still air", seconds) for t in rows) for rows in (plain, wide)]
     wind = [sum(passed(t, "wind", seconds) for t in rows) for rows in (plain, wide)]
     (up0, ok0, m0), (up1, ok1, m1) = pooled("robust"), pooled("robust_wide")
     total = n * len(plain)
     ideal = "; ".join(
-        f"at {c} m/s {int(whole(a).sum())} of {n}, median "
+        f"at {c} m/s {int(whole(a, seconds).sum())} of {n}, median "
         f"{np.median(a):.1f} s" for c, a in flights["ideal"].items())
     lines += ["", f"Still air: the whole test within {TARGET_RMSE_M} m in {still[0]} of "
               f"{len(plain)} seeds, {still[1]} of {len(wide)} with the wide term; the wind "
@@ -762,10 +768,6 @@ def _ladder_lines(results: dict) -> list[str]:
         return (f"{level} (sigma_w {sigma_w:.2f} m/s" +
                 (", the wind test)" if level == test.turbulence else ")"))
 
-    def met(airtimes, rmses) -> int:
-        return int(np.sum((np.asarray(airtimes) >= seconds - 1e-6) &
-                          (np.asarray(rmses) <= TARGET_RMSE_M)))
-
     seeds = [t.seed for t in results["robust"]]
     sigma_w = test.dryden()[0][2]
     lines = ["### How much wind they fly in", "",
@@ -796,7 +798,7 @@ def _ladder_lines(results: dict) -> list[str]:
                 (f"ideal hold, {up:.2f} m/s", ideal, f"; {100 * hold['others_target']:.0f} %")):
             lines.append(f"| {name(level)} | {label} | " + " | ".join(
                 f"{a:.1f} / {r:.3f}" for a, r in zip(air, rms, strict=True)) +
-                f" | {met(air, rms)} of {len(air)}{share} |")
+                f" | {int(on_target(air, rms, seconds).sum())} of {len(air)}{share} |")
     return [*lines, ""]
 
 
@@ -844,7 +846,7 @@ def _steer_lines(results: dict, trained: dict) -> list[str]:
         return float(np.median([t.tests[condition][key] for t in rows]))
 
     speed = config["network"]["steer_speed"]
-    up = [sum(t.tests["still air"]["airtime_s"] >= results["seconds"] - 1e-6 for t in rows)
+    up = [int(whole([t.tests["still air"]["airtime_s"] for t in rows], results["seconds"]).sum())
           for rows in (gated, steer, results["station"])]
     lines += ["", f"Still air, median drift RMS: {median(gated, 'drift_rms_m'):.2f} m "
               f"unsteered, {median(steer, 'drift_rms_m'):.2f} m steered, "
@@ -909,7 +911,7 @@ def _ideal_lines(results: dict) -> list[str]:
                      f"{100 * row['others_target']:.0f} % |")
     free = next((r for r in b["holds"] if abs(r["climb_m_s"] - up["climb_m_s"]) < 0.006), None)
     if free is not None:
-        n = sum(a >= seconds - 1e-9 for a in free["airtime_s"])
+        n = int(whole(free["airtime_s"], seconds).sum())
         lines += ["", f"At the free upright climb this ideal hold stays up the whole test in {n} "
                   f"of the {len(SEEDS)} wind test flights, and stays up within "
                   f"{TARGET_RMSE_M} m RMS in {100 * free['others_target']:.0f} % of the other "
