@@ -84,18 +84,14 @@ PUBLISHED = (
 )
 # the ablation: the preset with one term removed at a time (training seed 0), each trained for
 # ABLATION_GENERATIONS, against the preset's own seed-0 controller after as many generations
-# (the upright gate, which the preset also sets, was ablated for the seed's flyer in section 7;
-# here the CPU allowed two arms). The second arm is not a removal: the preset's controllers
-# spin about the vertical at ~27 rad/s, where the turn cost, capped at turn_scale (1 rad/s),
-# is flat and so gives the search no way down; the arm widens turn_scale to 30 rad/s
+# (the upright gate, which the preset also sets, was ablated for the seed's flyer in section 7)
 ABLATION = {
     "no command-rate cost": {"task.w_command_rate": 0.0},
-    "turn cost to 30 rad/s (turn_scale 30)": {"task.turn_scale": 30.0},
+    "no turn cost": {"task.w_turn": 0.0},
+    "no wide altitude term": {"task.w_wide": 0.0},
 }
-ABLATION_GENERATIONS = 20
-# the full run trains the ablation only with this on: the report's run of issue 18 had no CPU
-# left for it (five seeds took 15-27 min each on the shared machine); --quick always runs it
-ABLATION_IN_FULL_RUN = False
+ABLATION_GENERATIONS = 100
+ABLATION_IN_FULL_RUN = True  # False: the full run skips the arms (--quick always runs one)
 ABLATION_TEST_SECONDS = 60.0  # [s] the ablation's tests (CPU: shorter than the preset's)
 
 

@@ -58,21 +58,18 @@ WING = ("The wing motion: training seed 0's controller in still air, every physi
         "{plane:g} deg to the body's long axis), beside the published kinematics "
         "(REFERENCE.md). The quasi-steady wing law has no wake capture and no fore-hind "
         "interaction, so nothing in it rewards any particular phase.")
-ABLATION = ("The ablation: the preset with one natural-flight cost removed at a time (the "
-            "upright gate, which it also sets, was ablated for the seed's flyer in section 7), "
-            "trained with training "
-            "seed 0 only for {gens} generations ({n} seed per arm and a shorter budget: the "
-            "shared machine's CPU allowed no more in this run), beside the preset's own seed-0 "
-            "controller after as many generations (its checkpoint), each tested as above but "
-            "for {seconds:g} s (the gust at {gust_at:g} s), in still air and in the 3 m/s wind. "
-            "One seed per arm tells a large effect from none, not a small one from noise.")
+ABLATION = ("The ablation: the preset with one fitness term removed at a time (the upright "
+            "gate, which it also sets, was ablated for the seed's flyer in section 7), trained "
+            "with training seed 0 only for {gens} generations ({n} seed per arm and half the "
+            "preset's budget, for CPU), beside the preset's own seed-0 controller after as many "
+            "generations (its checkpoint), each tested as above but for {seconds:g} s (the gust "
+            "at {gust_at:g} s), in still air and in the 3 m/s wind. One seed per arm tells a "
+            "large effect from none, not a small one from noise.")
 
-NO_ABLATION = ("Not run in this report: the shared machine's CPU gave the five training seeds "
-               "15-27 min each and left none for the arms before the deadline. The arms "
-               "(`tombo_experiments.dragonfly.ABLATION`, each training seed 0 for {gens} "
-               "generations beside the preset's own checkpoint; `--quick` runs the first): "
-               "{arms}. What the terms were seen to do while the preset was made (the first "
-               "flyer, before section 8's stronger muscle budget) is in docs/dragonfly.md.")
+NO_ABLATION = ("Not run in this report (`tombo_experiments.dragonfly.ABLATION_IN_FULL_RUN` is "
+               "off). The arms (`tombo_experiments.dragonfly.ABLATION`, each training seed 0 "
+               "for {gens} generations beside the preset's own checkpoint; `--quick` runs the "
+               "first): {arms}.")
 
 
 def _verdict(met: bool) -> str:
