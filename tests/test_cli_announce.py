@@ -12,6 +12,7 @@ import sys
 
 import pytest
 
+from conftest import needs_gl
 from tombo import config as cfg
 from tombo import testflight
 from tombo.cli import main, training
@@ -80,10 +81,7 @@ def test_a_terminated_render_leaves_no_partial_video(tmp_path):
     """SIGTERM (kill, timeout) after the announcement: the command unwinds as after Ctrl-C,
     exit 143, and the half-written video is removed."""
     pytest.importorskip("imageio_ffmpeg")
-    from tombo.export import gl
-
-    if not (gl.os.environ.get("MUJOCO_GL") or gl.candidates()):
-        pytest.skip("no headless OpenGL here")
+    needs_gl()
     flight = tmp_path / "f.npz"
     assert main(["simulate", "--population", "1", "--seconds", "0.5", "--quiet",
                  "--save-trajectory", str(flight)]) == 0

@@ -1,6 +1,6 @@
 """Every bad input a clean answer: exit 2, at most two lines on stderr, no traceback, nothing
-written (issue 19's rule), through ``tombo.cli.main`` in this process and, for a handful, the
-real command line in a subprocess."""
+written (issue 19's rule), through ``tombo.cli.main`` in this process and, for two, the real
+command line in a subprocess."""
 
 from __future__ import annotations
 
@@ -144,7 +144,8 @@ def test_bad_input_is_two_lines_exit_2_and_writes_nothing(name, files, tmp_path,
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     before = _tree(files, tmp_path)
     assert main(argv) == 2
-    err = capsys.readouterr().err
+    out, err = capsys.readouterr()
+    assert out == "", out
     lines = err.strip().splitlines()
     assert 1 <= len(lines) <= 2, err
     assert lines[0].startswith("tombo: error: ") and phrase in err, err
@@ -153,12 +154,9 @@ def test_bad_input_is_two_lines_exit_2_and_writes_nothing(name, files, tmp_path,
     assert not Path(UNWRITABLE).exists()
 
 
-@pytest.mark.parametrize("argv", [
-    ["simulate", "--threads", "-1"],
-    ["render", "{in}/bad.npz", "-o", "x.png"],
-    ["eval", "{in}/flight.npz"],
-    ["train", "--out", UNWRITABLE],
-    ["simulate", "--seconds", "1e9"],
+@pytest.mark.parametrize("argv", [  # (all in CASES above too: here the process's exit status)
+    ["simulate", "--threads", "-1"],  # argparse's check
+    ["train", "--out", UNWRITABLE],  # the library's, after its imports
 ])
 def test_the_real_command_line(argv, files, tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}

@@ -14,6 +14,7 @@ from importlib import metadata
 import numpy as np
 import pytest
 
+from conftest import needs_gl
 from tombo import config as cfg
 from tombo import runs
 from tombo.cli import main
@@ -162,10 +163,7 @@ def test_render_shows_a_short_clip_unless_told():
 @pytest.mark.slow  # seconds: make test runs it, make test-fast skips it
 def test_render_announces_its_work_and_previews(tmp_path, capsys):
     pytest.importorskip("imageio_ffmpeg")
-    from tombo.export import gl
-
-    if not (gl.os.environ.get("MUJOCO_GL") or gl.candidates()):
-        pytest.skip("no headless OpenGL here")
+    needs_gl()
     from tombo.trajectory import Trajectory
 
     flight = tmp_path / "f.npz"

@@ -9,7 +9,6 @@ chromium, xvfb-run.
 from __future__ import annotations
 
 import base64
-import importlib.util
 import json
 import os
 import shutil
@@ -24,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import has_gl, needs_gl
 from tombo.export import ExportError, gl
 from tombo.export import gltf as gltf_mod
 from tombo.export.poses import beat_frequency, continuous, nlerp, qmul, qrotate, smooth
@@ -72,11 +72,6 @@ def no_xml(flight) -> Trajectory:
     import dataclasses
 
     return dataclasses.replace(flight, model_xml="")
-
-
-def needs_gl():
-    if not os.environ.get("MUJOCO_GL") and not gl.has_display() and not gl.candidates():
-        pytest.skip("no OpenGL for headless rendering (apt-get install libosmesa6)")
 
 
 def node_tool(package: str) -> str:
@@ -557,7 +552,7 @@ def test_cli_commands(flight, tmp_path, capsys):
     assert "must end in .glb" in capsys.readouterr().err
     assert _cli("render", str(tmp_path / "missing.npz"), "-o", str(tmp_path / "x.png")) == 2
     assert "no such file" in capsys.readouterr().err
-    if importlib.util.find_spec("mujoco") and (os.environ.get("MUJOCO_GL") or gl.candidates()):
+    if has_gl():
         assert _cli("render", str(npz), "-o", str(tmp_path / "s.png"), "--size", "64x48",
                     "--quiet") == 0
         assert read_png((tmp_path / "s.png").read_bytes()).shape == (48, 64, 3)

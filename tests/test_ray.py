@@ -1,5 +1,6 @@
 """The Ray backend against a real local Ray instance (2 CPUs, loopback): bit-identical to the
-local batch, in training too, and reachable by address from another process."""
+local batch, in training too, and reachable by address from another process. Those tests start
+Ray (seconds): slow, run by make test; the slicing is a fast test and needs no Ray."""
 
 import json
 import socket
@@ -10,20 +11,24 @@ import textwrap
 import numpy as np
 import pytest
 
-ray = pytest.importorskip("ray")
-
-from tombo import config as cfg  # noqa: E402
-from tombo import runs, sim, wings  # noqa: E402
-from tombo.backends.ray import RayEvaluator, slices, start_local  # noqa: E402
-from tombo.controllers.ann import MLP  # noqa: E402
-from tombo.train import train  # noqa: E402
+from tombo import config as cfg
+from tombo import runs, sim, wings
+from tombo.backends.ray import RayEvaluator, slices, start_local
+from tombo.controllers.ann import MLP
+from tombo.train import train
 
 WINDY = {"air.mode": "random", "wind.turbulence": "moderate", "population": 7}
 SECONDS = 0.3
 
 
 @pytest.fixture(scope="module")
-def cluster():
+def ray():
+    """The ray module (imported here: collecting this file imports no Ray)."""
+    return pytest.importorskip("ray")
+
+
+@pytest.fixture(scope="module")
+def cluster(ray):
     """One Ray instance for the module (its start-up takes seconds): its address."""
     if ray.is_initialized():
         pytest.skip("Ray is already initialised in this process")
@@ -61,7 +66,8 @@ def test_slices_are_contiguous_and_even():
         slices(3, 4)
 
 
-def test_local_instance_listens_on_loopback_only(cluster):
+@pytest.mark.slow
+def test_local_instance_listens_on_loopback_only(cluster, ray):
     assert cluster.startswith("127.0.0.1:")
     nodes = [n for n in ray.nodes() if n["Alive"]]
     assert [n["NodeManagerAddress"] for n in nodes] == ["127.0.0.1"]
@@ -81,7 +87,8 @@ def test_local_instance_listens_on_loopback_only(cluster):
             assert s.connect_ex((outward, port)) != 0, f"port {port} is reachable on {outward}"
 
 
-def test_population_in_slices_matches_the_local_batch(cluster, windy):
+@pytest.mark.slow
+def test_population_in_slices_matches_the_local_batch(cluster, windy, ray):
     config, controller, local = windy
     assert local.failed[5] and local.failed.sum() == 1
     times = []
@@ -105,6 +112,7 @@ def test_population_in_slices_matches_the_local_batch(cluster, windy):
         ev.run(controller, SECONDS)
 
 
+@pytest.mark.slow
 def test_training_on_ray_matches_local_training(cluster, tmp_path):
     tiny = {"generations": 2, "population": 6, "episode.seconds": 0.2}
     local = train(cfg.load(overrides=tiny), tmp_path / "l")
@@ -117,7 +125,8 @@ def test_training_on_ray_matches_local_training(cluster, tmp_path):
     assert local.best_fitness == remote.best_fitness
 
 
-def test_another_process_connects_by_address(cluster, windy, tmp_path):
+@pytest.mark.slow
+def test_another_process_connects_by_address(cluster, windy, tmp_path, ray):
     config, controller, local = windy
     np.savez(tmp_path / "net.npz", w1=controller.w1, b1=controller.b1, w2=controller.w2,
              b2=controller.b2, ranges=controller.ranges)

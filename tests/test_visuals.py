@@ -219,7 +219,8 @@ def test_capsule_and_ellipsoid_meshes_lie_on_their_surfaces():
 
 
 def test_the_video_shows_the_looks(anax_flight, tmp_path):
-    from test_export import needs_gl, read_png
+    from conftest import needs_gl
+    from test_export import read_png
     from tombo.export.video import render
 
     needs_gl()
