@@ -12,21 +12,19 @@ from pathlib import Path
 
 import pytest
 
-from tombo import config as cfg
 from tombo import runs
 from tombo.cli import main
-from tombo.train import train
 
 UNWRITABLE = "/sys/tombo-test"  # sysfs: not writable, even for root
 
 
 @pytest.fixture(scope="module")
-def files(tmp_path_factory):
-    """A tiny finished run, a flight of it, a truncated copy, a run with a corrupt last
-    checkpoint."""
+def files(tmp_path_factory, tiny_run):
+    """A tiny finished run (2 generations), a flight of it, a truncated copy, a run with a
+    corrupt last checkpoint."""
     root = tmp_path_factory.mktemp("inputs")
     run = root / "run"
-    train(cfg.load(overrides={"generations": 2, "population": 4, "episode.seconds": 0.2}), run)
+    shutil.copytree(tiny_run, run)
     assert main(["eval", str(run), "--duration", "0.3", "--save-trajectory",
                  str(root / "flight.npz")]) == 0
     data = (root / "flight.npz").read_bytes()

@@ -29,11 +29,13 @@ def _metrics(run):
 
 
 @pytest.fixture(scope="module")
-def runs4(tmp_path_factory):
+def runs4(tmp_path_factory, tiny_run):
     """A run trained to 4 generations at once, and one trained to 2 (to be extended)."""
     root = tmp_path_factory.mktemp("runs")
     train(cfg.load(overrides={**TINY, "generations": 4}), root / "four")
-    train(cfg.load(overrides={**TINY, "generations": 2}), root / "two")
+    assert cfg.load(path=tiny_run / "config.toml") == cfg.load(overrides={**TINY,
+                                                                          "generations": 2})
+    shutil.copytree(tiny_run, root / "two")
     return root
 
 

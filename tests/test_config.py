@@ -3,8 +3,6 @@ dataclass once; presets are TOML package data; a run directory written before th
 loads unchanged; no key is set by code that a user cannot set."""
 
 import dataclasses
-import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
@@ -195,10 +193,8 @@ def test_a_bad_key_or_value_names_the_key_and_what_is_allowed(overrides, message
     assert message in str(e.value) and "\n" not in str(e.value)
 
 
-def test_a_bad_set_is_exit_status_2_naming_the_key(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "tombo.cli", "train", "--set", "ga.selection=best",
-                          "--out", str(tmp_path / "run")], capture_output=True, text=True,
-                         timeout=120)
+def test_a_bad_set_is_exit_status_2_naming_the_key(tmp_path, cli):
+    out = cli("train", "--set", "ga.selection=best", "--out", tmp_path / "run", check=False)
     assert out.returncode == 2
     assert out.stderr.strip() == ("tombo: error: config key 'ga.selection' must be one of "
                                   "'tournament', 'roulette', 'rank', got 'best'")

@@ -64,22 +64,19 @@ def test_reproduce_quick_end_to_end(tmp_path):
 
 
 @pytest.mark.parametrize("only, named", [("beyond,loops", "loops"), ("six,beyond", "--only")])
-def test_reproduce_refuses_a_bad_only_before_any_work(tmp_path, only, named):
+def test_reproduce_refuses_a_bad_only_before_any_work(tmp_path, only, named, cli):
     out = tmp_path / "repro"
-    proc = subprocess.run([sys.executable, "-m", "tombo.cli", "reproduce", "--out", str(out),
-                           "--quick", "--only", only], capture_output=True, text=True)
+    proc = cli("reproduce", "--out", out, "--quick", "--only", only, check=False)
     assert proc.returncode == 2 and named in proc.stderr and len(proc.stderr.splitlines()) == 1
     assert not out.exists()
 
 
 @pytest.mark.slow
-def test_plot_a_run(tmp_path):
+def test_plot_a_run(tmp_path, cli):
     run = tmp_path / "run"
-    subprocess.run([sys.executable, "-m", "tombo.cli", "train", "--generations", "2",
-                    "--population", "4", "--episode-seconds", "0.2", "--out", str(run),
-                    "--quiet"], check=True, capture_output=True)
-    proc = subprocess.run([sys.executable, "-m", "tombo.cli", "plot", str(run), "--duration",
-                           "1"], capture_output=True, text=True, check=True)
+    cli("train", "--generations", "2", "--population", "4", "--episode-seconds", "0.2",
+        "--out", run, "--quiet")
+    proc = cli("plot", run, "--duration", "1")
     assert "fitness.png" in proc.stdout and "path.png" in proc.stdout
     assert _png_size(run / "fitness.png")[0] > 200
     assert _png_size(run / "path.png")[0] > 200

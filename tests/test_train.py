@@ -228,7 +228,7 @@ def test_resume_after_an_interruption_is_bit_identical(reference, tmp_path):
 
 
 @pytest.mark.slow
-def test_kill_9_mid_generation_then_resume(tmp_path):
+def test_kill_9_mid_generation_then_resume(tmp_path, cli):
     # long enough (40 generations) that the kill lands mid-run even on a loaded machine
     generations = 40
     uninterrupted = tmp_path / "uninterrupted"
@@ -249,15 +249,14 @@ def test_kill_9_mid_generation_then_resume(tmp_path):
     assert 2 <= saved < generations
     assert len(runs.read_metrics(target)["generation"]) in (saved - 1, saved)
     (target / "checkpoints" / f".gen_{saved + 1:06d}.npz.x.tmp").write_bytes(b"half")
-    subprocess.run([sys.executable, "-m", "tombo.cli", "train", "--resume", str(target),
-                    "--quiet"], check=True, capture_output=True)
+    cli("train", "--resume", target, "--quiet")
     np.testing.assert_array_equal(_metrics(target), _metrics(uninterrupted))
     np.testing.assert_array_equal(runs.load_controller(target)["genome"],
                                   runs.load_controller(uninterrupted)["genome"])
     assert not list(target.rglob(".*.tmp"))  # a killed write's leftovers are cleared
 
 
-def test_corrupt_checkpoint_is_reported_never_used(reference, tmp_path):
+def test_corrupt_checkpoint_is_reported_never_used(reference, tmp_path, cli):
     run, _ = reference
     target = tmp_path / "corrupt"
     with pytest.raises(KeyboardInterrupt):
@@ -268,8 +267,7 @@ def test_corrupt_checkpoint_is_reported_never_used(reference, tmp_path):
     last.write_bytes(data[: len(data) // 2])  # truncated
     with pytest.raises(runs.RunError, match="corrupt or truncated"):
         train(_config(), target, resume=True)
-    proc = subprocess.run([sys.executable, "-m", "tombo.cli", "train", "--resume", str(target)],
-                          capture_output=True, text=True)
+    proc = cli("train", "--resume", target, check=False)
     assert proc.returncode == 2 and "gen_000003.npz" in proc.stderr
     assert "Traceback" not in proc.stderr
 
@@ -317,7 +315,7 @@ def test_training_improves_beyond_the_initial_population(tmp_path):
 
 
 @pytest.mark.slow  # seconds: make test runs it, make test-fast skips it
-def test_eval_reports_the_seeds_test(reference, tmp_path):
+def test_eval_reports_the_seeds_test(reference, tmp_path, cli):
     """tombo eval flies the run's kept controller in random drag: the report's altitude error
     is the recorded flight's, the same seed gives the same flight, and another seed, or
     uniform drag, another one."""
@@ -328,9 +326,8 @@ def test_eval_reports_the_seeds_test(reference, tmp_path):
 
     run, result = reference
     path = tmp_path / "flight.npz"
-    proc = subprocess.run([sys.executable, "-m", "tombo.cli", "eval", str(run), "--duration",
-                           "0.5", "--json", "--save-trajectory", str(path), "--frame-dt",
-                           "0.01"], capture_output=True, text=True, check=True)
+    proc = cli("eval", run, "--duration", "0.5", "--json", "--save-trajectory", path,
+               "--frame-dt", "0.01")
     report = json.loads(proc.stdout)
     assert report["drag"] == "random" and report["duration_s"] == 0.5
     assert report["training_fitness"] == result.best_fitness
@@ -401,16 +398,15 @@ def test_init_that_cannot_start_the_network_is_a_config_error(tmp_path):
         assert not (tmp_path / "bad").exists()  # nothing written
 
 
-def test_cli_init_errors_exit_2(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "tombo.cli", "train", "--quiet", "--out",
-                           str(tmp_path / "run"), "--init", str(tmp_path / "none.npz"),
-                           "--generations", "1"], capture_output=True, text=True)
+def test_cli_init_errors_exit_2(tmp_path, cli):
+    proc = cli("train", "--quiet", "--out", tmp_path / "run", "--init", tmp_path / "none.npz",
+               "--generations", "1", check=False)
     assert proc.returncode == 2 and "none.npz" in proc.stderr
     assert not (tmp_path / "run").exists()
 
 
 @pytest.mark.slow  # seconds: make test runs it, make test-fast skips it
-def test_steer_makes_a_station_controller_of_a_hover_one(tmp_path):
+def test_steer_makes_a_station_controller_of_a_hover_one(tmp_path, cli):
     pytest.importorskip("cma")
     from tombo import steering
     from tombo.testflight import evaluate_controller
@@ -445,14 +441,12 @@ def test_steer_makes_a_station_controller_of_a_hover_one(tmp_path):
     with pytest.raises(cfg.ConfigError, match="exists"):  # nothing is overwritten
         steering.steer(tmp_path / "hover", out)
     assert out.read_bytes() == before
-    proc = subprocess.run([sys.executable, "-m", "tombo.cli", "steer", str(tmp_path / "hover"),
-                           "-o", str(tmp_path / "cli.npz")], capture_output=True, text=True)
-    assert proc.returncode == 0 and (tmp_path / "cli.npz").exists()
+    assert cli("steer", tmp_path / "hover", "-o", tmp_path / "cli.npz").returncode == 0
+    assert (tmp_path / "cli.npz").exists()
 
 
-def test_steer_refuses_a_controller_without_velocity_inputs(reference, tmp_path):
+def test_steer_refuses_a_controller_without_velocity_inputs(reference, tmp_path, cli):
     run, _ = reference  # paper-12: the seed's nine inputs
-    proc = subprocess.run([sys.executable, "-m", "tombo.cli", "steer", str(run), "-o",
-                           str(tmp_path / "s.npz")], capture_output=True, text=True)
+    proc = cli("steer", run, "-o", tmp_path / "s.npz", check=False)
     assert proc.returncode == 2 and "observations 'seed'" in proc.stderr
     assert not (tmp_path / "s.npz").exists()
