@@ -213,6 +213,7 @@ def test_bad_input_is_named():
         env.step(np.full(12, np.nan))
 
 
+@pytest.mark.slow  # (draws with OpenGL: make test runs it, make test-fast skips it)
 def test_render_rgb_array():
     from tombo.export.gl import GLUnavailable
 

@@ -232,6 +232,7 @@ def test_choose_gl_respects_the_user_and_explains_failure(monkeypatch):
     assert len(lines) == 2 and "apt-get install libosmesa6" in lines[1]
 
 
+@pytest.mark.slow  # (a subprocess that starts OpenGL)
 def test_choose_gl_before_mujoco_is_imported():
     """Loaded by file path (no tombo, no mujoco), it sets the environment mujoco then reads."""
     needs_gl()
@@ -386,6 +387,7 @@ def test_gltf_resampled_keys(flight):
                                    atol=1e-6)
 
 
+@pytest.mark.slow  # (the Khronos validator in Node.js: make test runs it, make test-fast skips it)
 def test_gltf_passes_the_khronos_validator(flight, tmp_path):
     node = node_tool("gltf-validator")
     for fps in (None, 60):

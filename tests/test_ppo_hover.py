@@ -62,6 +62,7 @@ def test_running_mean_std_is_the_whole_sample_s(ppo):
     np.testing.assert_allclose(rms.var, data.var(axis=0), rtol=1e-5)
 
 
+@pytest.mark.slow  # (the example end to end: make test runs it, make test-fast skips it)
 def test_tiny_run_writes_curve_policy_and_test_flights(ppo, tmp_path):
     out = tmp_path / "ppo"
     # 3 updates planned (the learning rate annealed over them), stopped after 2
@@ -94,6 +95,7 @@ def test_tiny_run_writes_curve_policy_and_test_flights(ppo, tmp_path):
         ppo.parse(args)
 
 
+@pytest.mark.slow  # (the example end to end, and a training)
 def test_replot_compares_with_a_cmaes_run_at_equal_simulated_time(ppo, tmp_path):
     import tombo
     from tombo import config as cfg

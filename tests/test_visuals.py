@@ -218,6 +218,7 @@ def test_capsule_and_ellipsoid_meshes_lie_on_their_surfaces():
     np.testing.assert_allclose(nrm, gradient, atol=1e-12)
 
 
+@pytest.mark.slow  # (draws with OpenGL: make test runs it, make test-fast skips it)
 def test_the_video_shows_the_looks(anax_flight, tmp_path):
     from conftest import needs_gl
     from test_export import read_png

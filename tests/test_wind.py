@@ -134,7 +134,7 @@ def test_second_order_step_against_quadrature(theta):
     amat = np.array([[0.0, 1.0], [-a * a, -2 * a]])
     b = np.array([0.0, 1.0])
     s = np.linspace(0.0, dt, 2001)
-    vals = np.array([np.outer(_expm(amat * si) @ b, _expm(amat * si) @ b) for si in s])
+    vals = np.array([np.outer(v, v) for v in (_expm(amat * si) @ b for si in s)])
     h = s[1] - s[0]
     q = h / 3 * (vals[0] + vals[-1] + 4 * vals[1:-1:2].sum(0) + 2 * vals[2:-1:2].sum(0))
     d = np.diag([2 * a**1.5, 2 * a**0.5])  # the scaling to unit stationary covariance
