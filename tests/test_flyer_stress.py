@@ -21,6 +21,7 @@ def _random_commands(model, seed):
     return lambda obs: lo + rng.random((obs.shape[0], *lo.shape)) * (hi - lo)
 
 
+@pytest.mark.slow  # (48 s of flight in severe turbulence: make test runs it, test-fast skips it)
 @pytest.mark.filterwarnings("ignore::tombo.wind.FrozenFieldWarning")  # a stress, not a wind
 @pytest.mark.parametrize("integrator", INTEGRATORS)
 @pytest.mark.parametrize("muscle", ["on", "off"])

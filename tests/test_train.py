@@ -2,6 +2,7 @@
 
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -352,11 +353,20 @@ HOVER = {"optimizer": "cmaes", "generations": 2, "network.observations": "airspe
          "network.hidden": 5, "network.trim": [30.0, 0.9, 1.2]}
 
 
-def test_init_starts_the_search_at_the_controller(tmp_path):
+@pytest.fixture(scope="module")
+def hover_run(tmp_path_factory):
+    """A tiny hover run (CMA-ES), trained once: each test flies a copy, at tmp_path/hover."""
+    pytest.importorskip("cma")
+    run = tmp_path_factory.mktemp("hover") / "hover"
+    train(_config(**HOVER), run)
+    return run
+
+
+def test_init_starts_the_search_at_the_controller(hover_run, tmp_path):
     pytest.importorskip("cma")
     from tombo.controllers.ann import transfer
 
-    train(_config(**HOVER), tmp_path / "hover")
+    shutil.copytree(hover_run, tmp_path / "hover")
     source = runs.load_controller(tmp_path / "hover")
     station = {**HOVER, "network.observations": "airspeed_station", "task.name": "station",
                "init": str(tmp_path / "hover"), "cmaes.sigma0": 0.05}
@@ -386,9 +396,9 @@ def test_init_starts_the_search_at_the_controller(tmp_path):
         train(c, tmp_path / "again")
 
 
-def test_init_that_cannot_start_the_network_is_a_config_error(tmp_path):
+def test_init_that_cannot_start_the_network_is_a_config_error(hover_run, tmp_path):
     pytest.importorskip("cma")
-    train(_config(**HOVER), tmp_path / "hover")
+    shutil.copytree(hover_run, tmp_path / "hover")
     for extra, message in (({"network.hidden": 6}, "network hidden is 5, this config's 6"),
                            ({"network.observations": "velocity"}, "forward_airspeed"),
                            ({"network.trim": [0.0, 0.0, 0.0]}, "network trim")):
@@ -406,12 +416,12 @@ def test_cli_init_errors_exit_2(tmp_path, cli):
 
 
 @pytest.mark.slow  # seconds: make test runs it, make test-fast skips it
-def test_steer_makes_a_station_controller_of_a_hover_one(tmp_path, cli):
+def test_steer_makes_a_station_controller_of_a_hover_one(hover_run, tmp_path, cli):
     pytest.importorskip("cma")
     from tombo import steering
     from tombo.testflight import evaluate_controller
 
-    train(_config(**HOVER), tmp_path / "hover")
+    shutil.copytree(hover_run, tmp_path / "hover")
     out = steering.steer(tmp_path / "hover", gain=0.5, speed=0.8)
     assert out == tmp_path / "hover" / "steered.npz"
     steered = runs.load_controller(out)
