@@ -3,8 +3,6 @@ pictures shown in the report, results.json with the section's numbers, the open-
 trajectories written; and flyer with beyond in one --only."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -13,12 +11,9 @@ from tombo_experiments.reproduce import check_only
 
 
 @pytest.mark.slow
-def test_reproduce_only_flyer_quick(tmp_path):
+def test_reproduce_only_flyer_quick(tmp_path, cli):
     out = tmp_path / "repro"
-    proc = subprocess.run([sys.executable, "-m", "tombo.cli", "reproduce", "--out", str(out),
-                           "--quick", "--only", "flyer"], capture_output=True, text=True,
-                          timeout=300)
-    assert proc.returncode == 0, proc.stderr
+    cli("reproduce", "--out", out, "--quick", "--only", "flyer")  # (exit 0, or it fails)
     report = (out / "REPORT.md").read_text()
     assert "## 8. The dragonfly flyer" in report and "## 1." not in report
     figures = sorted((out / "figures").glob("flyer_*.png"))
