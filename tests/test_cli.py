@@ -9,6 +9,7 @@ import pytest
 from tombo.trajectory import Trajectory
 
 
+@pytest.mark.filterwarnings("ignore::tombo.wind.FrozenFieldWarning")  # (light at 2 m/s)
 def test_simulate_json_and_trajectory(tmp_path, cli):
     path = tmp_path / "flight.npz"
     proc = cli("simulate", "--population", "3", "--seconds", "0.3", "--json",
