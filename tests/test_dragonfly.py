@@ -74,7 +74,11 @@ def test_the_hover_task_adds_the_costs_only_where_weighted():
     assert list(terms) == ["altitude", "upright", "command_rate", "turn"]
     assert terms["turn"].tolist() == [-15.0, -15.0]
     assert (task.fitness(r) == plain.fitness(r) - 15.0).all()
-    assert "turn" in tasks.make("station", w_turn=1.0).terms(r)
+    for name in tasks.TASKS:  # every task that takes the keys charges the costs
+        terms = tasks.make(name, w_command_rate=1.0, w_turn=1.0).terms(r)
+        assert {"command_rate", "turn"} <= set(terms), name
+        # 2 rad/s beyond turn_scale 1: the whole w_turn at each of the 5 steps
+        assert terms["turn"].tolist() == [-5.0, -5.0], name
     with pytest.raises(ValueError, match="turn_scale"):
         tasks.make("hover", turn_scale=0.0)
 

@@ -40,6 +40,7 @@ import types
 import numpy as np
 
 from tombo import paths
+from tombo.tasks.base import natural_terms
 from tombo.tasks.hover import AltitudeTask, altitude_terms, gate
 from tombo.tasks.station import W3
 
@@ -117,7 +118,8 @@ class PathTask(AltitudeTask):
         moving = types.SimpleNamespace(target_altitude=self.points(result)[..., 2], **{
             k: getattr(self, k) for k in ("w1", "tolerance", "w_wide", "wide_tolerance")})
         return {**altitude_terms(moving, result, g), **self.point_terms(result, g),
-                "upright": self.w2 * np.sum(result.up_dot, axis=1)}
+                "upright": self.w2 * np.sum(result.up_dot, axis=1),
+                **natural_terms(result, self.w_command_rate, self.w_turn, self.turn_scale)}
 
     def metrics(self, result) -> dict[str, np.ndarray]:
         """Airtime, uprightness and the distance from the path's point (``path_metrics``)."""
