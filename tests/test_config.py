@@ -208,3 +208,11 @@ def test_what_is_drawn_is_not_part_of_a_runs_identity():
     assert cfg.identity(a) == cfg.identity(b)
     assert cfg.identity(a) != cfg.identity(cfg.load(preset="paper-12", overrides={"seed": 1}))
     assert a["model"]["visuals"] is True and b["model"]["visuals"] is False  # not overwritten
+
+
+def test_the_example_pilot_config_loads_on_the_pilot_preset():
+    # examples/pilot_from_hover.toml (docs/flight-paths.md's command) is a valid config file
+    path = Path(__file__).resolve().parents[1] / "examples" / "pilot_from_hover.toml"
+    config = cfg.load(preset="pilot", path=path)
+    assert config["network"]["observations"] == "airspeed_path"
+    assert config["task"]["name"] == "path" and config["model"]["flyer"] == "anax"
