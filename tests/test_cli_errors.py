@@ -199,3 +199,14 @@ def test_a_read_only_folder(files, tmp_path, capsys):
         assert not list(folder.iterdir())
     finally:
         folder.chmod(0o755)
+
+
+def test_a_reader_that_leaves_stops_it_quietly():
+    # `tombo simulate --json | head -c 10`: the pipe's reader is gone before tombo writes
+    proc = subprocess.Popen([sys.executable, "-m", "tombo.cli", "simulate", "--json",
+                             "--population", "1", "--seconds", "0.02"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141
+    assert "Traceback" not in err and "BrokenPipe" not in err, err

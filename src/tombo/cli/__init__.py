@@ -32,6 +32,7 @@ Every user error is one or two lines on stderr and exit status 2.
 from __future__ import annotations
 
 import importlib
+import os
 import signal
 import sys
 import threading
@@ -145,6 +146,10 @@ def _run(args) -> int:
     except KeyboardInterrupt:
         print("tombo: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader left (`tombo eval --json | head`): stop quietly
+        # what Python's docs advise: point stdout at devnull so that its flush at exit is silent
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141  # 128 + SIGPIPE, as a shell reports a process a closed pipe stopped
     except Exception as e:
         if isinstance(e, user_errors()):
             return error(str(e))
