@@ -12,13 +12,13 @@ section        owner
 =============  ===================================================================
 (top level)    :class:`Training` (here): preset, seed, generations, population, ...
 [episode]      :class:`Episode` (here): the flight, its variation, the validation
-[start]        :class:`Start` (here): each flight's drawn start (tombo.variation)
+[start]        ``tombo.variation.Start``: each flight's drawn start
 [task]         ``tombo.tasks.TaskName`` and the fields of every task in ``TASKS``
 [network]      ``tombo.controllers.ann.NetworkSpec``
 [model]        ``tombo.model.ModelConfig`` (but its ``air``: the [air] section)
 [air]          ``tombo.air.AirConfig``
 [wind]         ``tombo.wind.WindSettings``
-[curriculum]   :class:`Curriculum` (here): the wind's ramp (tombo.variation)
+[curriculum]   ``tombo.variation.Curriculum``: the wind's ramp
 [ga], [cmaes]  ``tombo.optimizers``' ``GAParams``, ``CMAESParams`` (but ``population``)
 =============  ===================================================================
 
@@ -155,68 +155,26 @@ class Episode:
             raise ConfigError("config key 'episode.quantile' must be in [0, 1]")
 
 
-@dataclasses.dataclass(frozen=True)
-class Start:
-    """``[start]``: each flight's start, drawn per generation (seed: the same start every
-    time; tombo.variation)."""
-
-    altitude_jitter: float = 0.0
-    """[m] altitude uniform in model.start_altitude +- this."""
-    tilt: float = 0.0
-    """[rad] roll and pitch each uniform in +- this."""
-    yaw: float = 0.0
-    """[rad] heading uniform in +- this (3.14159: any heading)."""
-    speed: float = 0.0
-    """[m/s] initial velocity, uniform in a ball of this radius."""
-    rate: float = 0.0
-    """[rad/s] initial body rates, each uniform in +- this."""
-
-    def __post_init__(self):
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if value < 0:
-                raise ConfigError(f"config key 'start.{f.name}' must be >= 0, got {value}")
-
-
-@dataclasses.dataclass(frozen=True)
-class Curriculum:
-    """``[curriculum]``: beyond the seed (tombo.variation.at_generation): still air before
-    generation wind_from, then the wind ramps up over ramp_generations; both 0: none."""
-
-    wind_from: int = 0
-    """The first generation that meets any wind (0: from the start)."""
-    ramp_generations: int = 0
-    """Generations over which every wind (and a named turbulence) ramps from 0 to full."""
-    ramp_position: bool = False
-    """Station: the point's weight task.w3 ramps in with the wind (0 before wind_from), so
-    that the still-air generations learn to hover first; false: the full w3 throughout."""
-
-    def __post_init__(self):
-        for key in ("wind_from", "ramp_generations"):
-            if getattr(self, key) < 0:
-                raise ConfigError(f"config key 'curriculum.{key}' must be >= 0")
-
-
 # the owners' fields that are not keys of their section (they are keys elsewhere)
 ELSEWHERE = {"model": ("air",), "ga": ("population",), "cmaes": ("population",)}
 
 
 def owners() -> dict[str, tuple[type, ...]]:
     """Section ("" for the top level) -> the dataclasses whose fields are its keys."""
-    from tombo import air, model, tasks, wind
+    from tombo import air, model, tasks, variation, wind
     from tombo.controllers import ann
     from tombo.optimizers import CMAESParams, GAParams
 
     return {
         "": (Training,),
         "episode": (Episode,),
-        "start": (Start,),
+        "start": (variation.Start,),
         "task": (tasks.TaskName, *tasks.TASKS.values()),
         "network": (ann.NetworkSpec,),
         "model": (model.ModelConfig,),
         "air": (air.AirConfig,),
         "wind": (wind.WindSettings,),
-        "curriculum": (Curriculum,),
+        "curriculum": (variation.Curriculum,),
         "ga": (GAParams,),
         "cmaes": (CMAESParams,),
     }
@@ -451,14 +409,14 @@ def _build(cls: type, values: dict[str, Any]):
 def validate(config: dict[str, Any]) -> None:
     """Build every section once from its dataclass, so that a bad value fails here, naming its
     key; then the checks across sections."""
-    from tombo import optimizers
+    from tombo import optimizers, variation
 
     top = {k: v for k, v in config.items() if not isinstance(v, dict)}
     builders = {
         "": lambda: _build(Training, top),
         "episode": lambda: _build(Episode, config["episode"]),
-        "start": lambda: _build(Start, config["start"]),
-        "curriculum": lambda: _build(Curriculum, config["curriculum"]),
+        "start": lambda: _build(variation.Start, config["start"]),
+        "curriculum": lambda: _build(variation.Curriculum, config["curriculum"]),
         "model": lambda: model_config(config),
         "air": lambda: wing_geoms(config),
         "wind": lambda: wind_config(config),
@@ -529,8 +487,7 @@ def wind_config(config: dict[str, Any]):
 def task(config: dict[str, Any]):
     from tombo import tasks
 
-    name = config["task"]["name"]
-    return _build(tasks.TASKS[name], config["task"])
+    return tasks.from_section(config["task"])
 
 
 def network_spec(config: dict[str, Any]):

@@ -37,12 +37,54 @@ import dataclasses
 import mujoco
 import numpy as np
 
-from tombo import paths, sim
+from tombo import paths, sim, tasks
 from tombo.wind import WindDraws, draw_winds
 
 _STREAM = 0x56415259  # "VARY": this module's random stream of a generation
 _PATHS = 0x50415448  # "PATH": the paths' stream of a generation
 PATH_TASKS = ("path", "forward")  # the tasks whose flights follow a path (Conditions.guide)
+
+
+@dataclasses.dataclass(frozen=True)
+class Start:
+    """``[start]``: each flight's start, drawn per generation by ``draw_starts`` (seed: the
+    same start every time)."""
+
+    altitude_jitter: float = 0.0
+    """[m] altitude uniform in model.start_altitude +- this."""
+    tilt: float = 0.0
+    """[rad] roll and pitch each uniform in +- this."""
+    yaw: float = 0.0
+    """[rad] heading uniform in +- this (3.14159: any heading)."""
+    speed: float = 0.0
+    """[m/s] initial velocity, uniform in a ball of this radius."""
+    rate: float = 0.0
+    """[rad/s] initial body rates, each uniform in +- this."""
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if value < 0:
+                raise ValueError(f"config key 'start.{f.name}' must be >= 0, got {value}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Curriculum:
+    """``[curriculum]``: beyond the seed (``at_generation``): still air before generation
+    wind_from, then the wind ramps up over ramp_generations; both 0: none."""
+
+    wind_from: int = 0
+    """The first generation that meets any wind (0: from the start)."""
+    ramp_generations: int = 0
+    """Generations over which every wind (and a named turbulence) ramps from 0 to full."""
+    ramp_position: bool = False
+    """Station: the point's weight task.w3 ramps in with the wind (0 before wind_from), so
+    that the still-air generations learn to hover first; false: the full w3 throughout."""
+
+    def __post_init__(self):
+        for key in ("wind_from", "ramp_generations"):
+            if getattr(self, key) < 0:
+                raise ValueError(f"config key 'curriculum.{key}' must be >= 0")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,12 +120,11 @@ class Conditions:
                                vertical=tuple(w["random_vertical"]))
         guide = None
         if follows:  # the task's paths, from each flight's start point (their own stream)
-            from tombo import config as cfg
-
             stream = np.random.default_rng(np.random.SeedSequence(int(seed),
                                                                   spawn_key=(_PATHS,)))
             seconds = config["episode"]["seconds"]
-            guide = paths.Guide.sample(cfg.task(config).paths(stream, start[0][:, :3], seconds),
+            task = tasks.from_section(config["task"])
+            guide = paths.Guide.sample(task.paths(stream, start[0][:, :3], seconds),
                                        config["episode"]["control_dt"], seconds)
         tile = np.tile(np.arange(k), population)  # flight j of each individual: condition j
         return cls(population, k, flight_seeds[tile],

@@ -38,5 +38,14 @@ def make(name: str, **params):
     return TASKS[name](**params)
 
 
+def from_section(section: dict):
+    """The task of a config's ``[task]`` section: ``section["name"]``'s, built from the keys
+    that are its fields (lists as tuples)."""
+    cls = TASKS[section["name"]]
+    fields = {f.name for f in dataclasses.fields(cls)}
+    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in section.items()
+                  if k in fields})
+
+
 __all__ = ["TASKS", "AltitudeTask", "ForwardTask", "HoverTask", "PathTask", "StationTask", "Task",
-           "TaskName", "make"]
+           "TaskName", "from_section", "make"]
