@@ -210,3 +210,13 @@ def test_a_reader_that_leaves_stops_it_quietly():
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=120) == 141
     assert "Traceback" not in err and "BrokenPipe" not in err, err
+
+
+@pytest.mark.parametrize("argv, prog", [
+    (["eval", "run", "--nope"], "tombo eval"),  # a command's unknown option: its own help
+    (["--nope", "train"], "tombo"),  # before any command: the top help
+])
+def test_an_unknown_option_points_at_the_right_help(argv, prog, cli):
+    ran = cli(*argv, check=False)
+    assert ran.code == 2 and ran.out == ""
+    assert ran.err.splitlines()[-1].strip() == f"usage: {prog} ... (see {prog} --help)"

@@ -128,7 +128,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
     except ArgumentError as e:
-        return error(f"{e}\nusage: {e.prog} ... (see {e.prog} --help)")
+        prog = e.prog
+        if prog == "tombo" and argv and not argv[0].startswith("-") and \
+                str(e).startswith("unrecognized arguments"):
+            prog = f"tombo {argv[0]}"  # the top parser reports a command's unknown options
+        return error(f"{e}\nusage: {prog} ... (see {prog} --help)")
     if threading.current_thread() is not threading.main_thread():
         return _run(args)
     previous = signal.signal(signal.SIGTERM, _terminated)
