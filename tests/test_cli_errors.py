@@ -218,5 +218,5 @@ def test_a_reader_that_leaves_stops_it_quietly():
 ])
 def test_an_unknown_option_points_at_the_right_help(argv, prog, cli):
     ran = cli(*argv, check=False)
-    assert ran.code == 2 and ran.out == ""
-    assert ran.err.splitlines()[-1].strip() == f"usage: {prog} ... (see {prog} --help)"
+    assert ran.returncode == 2 and ran.stdout == ""
+    assert ran.stderr.splitlines()[-1].strip() == f"usage: {prog} ... (see {prog} --help)"
