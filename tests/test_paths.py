@@ -202,6 +202,42 @@ def test_path_task_terms_follow_the_moving_point():
         PathTask(path_speed=(2.0, 1.0))
 
 
+class _Moving:
+    """A path at 1 m/s along x for 1 s (control steps of 25 ms) and three flights: on it, at
+    rest beside it, and on it but down at 0.5 s (the held state after it)."""
+
+    def __init__(self):
+        self.time = np.arange(1, 41) * 0.025
+        self.target = np.zeros((3, 40, 3))
+        self.target[..., 0] = self.time
+        self.target[..., 2] = 10.0
+        self.horizontal = self.target[..., :2].copy()
+        self.horizontal[1] = 0.0
+        self.horizontal[2, 20:, 0] = self.horizontal[2, 19, 0]  # landed: held
+        self.altitude = np.full((3, 40), 10.0)
+        self.up_dot = np.ones((3, 40))
+        self.airtime = np.array([1.0, 1.0, 0.5])
+        self.failed = np.zeros(3, dtype=bool)
+
+
+def test_the_velocity_term_pays_for_the_paths_velocity_while_airborne():
+    task = make("path", w_velocity=100.0, velocity_scale=0.5, velocity_window=0.25)
+    terms = task.terms(_Moving())
+    assert list(terms)[:3] == ["altitude", "position", "velocity"]
+    # the window is 10 steps, so 30 steps count: on the path each pays the whole weight; at
+    # rest it is 1 m/s off, 2 scales: 1 / (2^2 + 1) each; the landed flight only its 10
+    # airborne steps after the first window (0.275 .. 0.5 s)
+    np.testing.assert_allclose(terms["velocity"], [30 * 100.0, 30 * 100.0 / 5, 10 * 100.0])
+    assert "velocity" not in make("path").terms(_Moving())  # off by default
+    tilted = _Moving()
+    tilted.up_dot[:] = 0.5  # the upright gate halves it, as the point's term
+    np.testing.assert_allclose(make("path", w_velocity=100.0, upright_gate=True)
+                               .terms(tilted)["velocity"][0], 30 * 50.0)
+    for bad in ({"velocity_scale": 0.0}, {"velocity_window": -1.0}, {"w_velocity": -1.0}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            make("path", **bad)
+
+
 def test_random_paths_start_at_rest_and_keep_their_speeds():
     rng = np.random.default_rng(3)
     start = (1.0, -2.0, 10.0)

@@ -17,7 +17,16 @@ term        per control step                                       weight
 altitude    g_i / ((dz_i / tol)^2 + 1)                             w1 = 225 (seed's)
 position    g_i / ((dh_i / tol_h)^2 + (dz_i / tol)^2 + 1)           w3 = 225 (station's)
 upright     YDot_i                                                 w2 = 2 (seed's)
+velocity    g_i / ((|v_i - u_i| / v_scale)^2 + 1), airborne steps    w_velocity = 0
 ==========  =====================================================  ==================
+
+The velocity term (beyond the seed; off at weight 0) pays for moving as the path moves: v_i is
+the flyer's mean velocity and u_i the path point's over the last ``velocity_window`` seconds
+before step i's end (position differences, 3D, so the wing beat's wobble averages out), counted
+from the first step a whole window after the start; it halves ``velocity_scale`` m/s off. The
+point's term alone pays nothing to a flyer that has fallen a few tolerances behind a moving
+point, whatever it does; this term pays it for flying the path's velocity from anywhere, so a
+search that starts from a hover has a slope towards moving at all.
 
 The paths a training flies are the task's to draw (``paths``): the ``path`` task draws random
 waypoint sequences (``tombo.paths.random_paths``: legs of random length, speed in
@@ -65,6 +74,12 @@ class PathTask(AltitudeTask):
     """path: each leg's length [s], uniform in [low, high]."""
     path_turn: float = 180.0
     """path: each leg turns from the last by up to +- this [deg] (the first heading uniform)."""
+    w_velocity: float = 0.0
+    """path: the weight of the velocity term (the path's velocity matched; 0: off)."""
+    velocity_scale: float = 0.5
+    """path: the velocity term halves this far from the path's velocity [m/s]."""
+    velocity_window: float = 0.25
+    """path: the velocity term's velocities are means over this long [s] (several beats)."""
 
     def __post_init__(self):
         super().__post_init__()  # (every field finite)
@@ -75,9 +90,12 @@ class PathTask(AltitudeTask):
                 raise ValueError(f"task {name} must be [low, high] with 0 <= low <= high "
                                  f"(and high > 0 for path_legs), got {getattr(self, name)}")
             object.__setattr__(self, name, (float(value[0]), float(value[1])))
-        for name in ("path_climb", "path_turn"):
+        for name in ("path_climb", "path_turn", "w_velocity"):
             if getattr(self, name) < 0:
                 raise ValueError(f"task {name} must be >= 0, got {getattr(self, name)}")
+        for name in ("velocity_scale", "velocity_window"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"task {name} must be > 0, got {getattr(self, name)}")
 
     @property
     def target(self) -> tuple[float, float, float]:
@@ -109,7 +127,27 @@ class PathTask(AltitudeTask):
         dz = (result.altitude - target[..., 2]) / self.tolerance
         dh2 = ((result.horizontal - target[..., :2]) ** 2).sum(axis=2)
         d2 = dh2 / self.position_tolerance**2 + dz * dz
-        return {"position": self.w3 * np.sum(g / (d2 + 1.0), axis=1)}
+        terms = {"position": self.w3 * np.sum(g / (d2 + 1.0), axis=1)}
+        if self.w_velocity > 0.0:
+            terms["velocity"] = self.w_velocity * self.velocity_term(result, target, g)
+        return terms
+
+    def velocity_term(self, result, target, g) -> np.ndarray:
+        """sum_i g_i / ((|v_i - u_i| / velocity_scale)^2 + 1) over the airborne steps a whole
+        window after the start (module docstring), (P,): a landed flyer's held state earns
+        nothing, even where the path stands still."""
+        t = result.time
+        dt = float(np.median(np.diff(t))) if len(t) > 1 else float(t[0])
+        w = max(1, int(round(self.velocity_window / dt)))
+        if len(t) <= w:
+            return np.zeros(len(result.altitude))
+        pos = np.concatenate([result.horizontal, result.altitude[..., None]], axis=2)
+        span = (t[w:] - t[:-w])[None, :, None]
+        e2 = ((((pos[:, w:] - pos[:, :-w]) - (target[:, w:] - target[:, :-w])) / span) ** 2
+              ).sum(axis=2) / self.velocity_scale**2
+        airborne = t[None, w:] <= result.airtime[:, None] + 1e-9
+        gw = np.broadcast_to(g, result.altitude.shape)[:, w:]
+        return np.sum(np.where(airborne, gw / (e2 + 1.0), 0.0), axis=1)
 
     def terms(self, result) -> dict[str, np.ndarray]:
         """Altitude (from the path's altitude), position and upright, (P,) each."""
