@@ -18,6 +18,10 @@ with held-out seeds (``SEED``, not a training seed's stream):
 - ``straight_V``: straight level paths at V = 0.25, 0.5, 1, 1.5, 2 m/s for 20 s, still air
   (where the flyer can follow and where not: path RMS and airtime per speed).
 
+Each test also reports ``heading_rate``: the mean |net change of heading| over 1 s windows of
+the airborne flight [rad/s] (report section 9's circling figure; the eight turns at ~0.4 rad/s
+on average, a hover at ~0).
+
 ``--quick`` shortens every flight to a fifth (a smoke run, not the targets). Prints one JSON
 object; the speed limit of ``tombo fly`` is lifted (``max_speed`` is not checked here).
 """
@@ -33,6 +37,7 @@ import numpy as np
 
 from tombo import paths, pilot
 from tombo.wind import Gust, WindConfig
+from tombo_experiments.dragonfly import heading_rate
 
 SEED = 20_001  # the held-out test seed (random drag points, turbulence)
 UNSEEN = np.radians(180.0)  # a wind direction outside the pilot preset's -135..135 degrees
@@ -72,10 +77,12 @@ def main() -> int:
         if only and name not in only:
             continue
         began = time.perf_counter()
-        report, _ = pilot.fly(ready, path, seed=SEED, wind=wind, record=False)
+        report, traj = pilot.fly(ready, path, seed=SEED, wind=wind, frame_dt=0.02)
         keep = ("airtime_s", "path_rmse_m", "path_max_m", "horizontal_rmse_m",
                 "altitude_rmse_m", "upside_down_fraction", "command_limit_fraction")
         results["tests"][name] = {**{k: round(report[k], 4) for k in keep},
+                                  "heading_rate": round(heading_rate(traj,
+                                                                     report["airtime_s"]), 2),
                                   "duration_s": report["duration_s"],
                                   "wall_s": round(time.perf_counter() - began, 1)}
         print(name, results["tests"][name], file=sys.stderr, flush=True)

@@ -129,10 +129,11 @@ class Flight:
     heading_rate: float = float("nan")
 
 
-def heading_rate(trajectory: str, airtime: float, window: float = 1.0) -> float:
+def heading_rate(trajectory: str | Trajectory, airtime: float, window: float = 1.0) -> float:
     """Mean |heading change| per ``window`` s of the airborne frames, over whole windows
-    [rad/s] (the heading: the body's x axis on the ground, unwrapped)."""
-    traj = Trajectory.load(trajectory)
+    [rad/s] (the heading: the body's x axis on the ground, unwrapped); ``trajectory`` a
+    Trajectory or the file of one."""
+    traj = trajectory if isinstance(trajectory, Trajectory) else Trajectory.load(trajectory)
     keep = traj.time <= airtime + 1e-9
     w, x, y, z = traj.body_quat[keep, 0].T
     heading = np.unwrap(np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
