@@ -13,9 +13,10 @@ held state, averaged over two whole beats after ``WARM_S`` s of beating, are wha
 flyer would feel on average: a trim is a set of commands and a pitch with zero mean
 acceleration (forward, vertical, and pitch; left-right symmetry zeroes the rest).
 
-CMA-ES (pycma; from the last speed's trim and from the preset's trim stroke) searches the 10 commands (as fractions of their ranges) and the pitch for the
-least mean-square residual ``a_x^2 + a_z^2 + (L alpha_y)^2`` (``L`` = ``PITCH_ARM`` m turns the
-pitch acceleration into one of the wing tips' size). Prints one JSON object per speed: the
+CMA-ES (pycma; from the last speed's trim and from the preset's trim stroke) searches the 10
+commands (as fractions of their ranges) and the pitch for the least mean-square residual
+``a_x^2 + a_z^2 + (L alpha_y)^2`` (``L`` = ``PITCH_ARM`` m turns the pitch acceleration into
+one of the wing tips' size). Prints one JSON object per speed: the
 residual (in g), the commands and pitch found, the mean drive power per body mass [W/kg] over
 the beats. A residual near zero means a trim exists (an ideal periodic controller could fly
 there); a large one at every restart means none was found (not a proof that none exists).
@@ -121,9 +122,9 @@ def search(m, speed: float, evals: int, seed: int, z0=None) -> tuple[dict, np.nd
             "power_w_per_kg": power / mass, "evaluations": int(es.result.evaluations),
             "commands": {"frequency_hz": c[0, 0],
                          "fore": dict(zip(("amplitude", "offset", "attack_down", "attack_up"),
-                                          c[0, 1:5].tolist())),
+                                          c[0, 1:5].tolist(), strict=True)),
                          "hind": dict(zip(("amplitude", "offset", "attack_down", "attack_up"),
-                                          c[2, 1:5].tolist())),
+                                          c[2, 1:5].tolist(), strict=True)),
                          "hind_lead_rad": c[2, 5]}}, np.asarray(es.result.xbest)
 
 
