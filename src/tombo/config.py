@@ -399,8 +399,10 @@ def load(preset: str | None = None, path: str | Path | None = None,
     return config
 
 
-def _build(cls: type, values: dict[str, Any]):
-    """``cls`` from the keys of ``values`` that are its fields (lists as tuples)."""
+def build_section(cls: type, values: dict[str, Any]):
+    """``cls`` from the keys of ``values`` that are its fields (lists as tuples): a section's
+    dataclass from its table (the others' keys, such as ``[task]``'s of other tasks, are left
+    out)."""
     fields = {f.name for f in dataclasses.fields(cls)}
     return cls(**{k: tuple(v) if isinstance(v, list) else v
                   for k, v in values.items() if k in fields})
@@ -413,10 +415,10 @@ def validate(config: dict[str, Any]) -> None:
 
     top = {k: v for k, v in config.items() if not isinstance(v, dict)}
     builders = {
-        "": lambda: _build(Training, top),
-        "episode": lambda: _build(Episode, config["episode"]),
-        "start": lambda: _build(variation.Start, config["start"]),
-        "curriculum": lambda: _build(variation.Curriculum, config["curriculum"]),
+        "": lambda: build_section(Training, top),
+        "episode": lambda: build_section(Episode, config["episode"]),
+        "start": lambda: build_section(variation.Start, config["start"]),
+        "curriculum": lambda: build_section(variation.Curriculum, config["curriculum"]),
         "model": lambda: model_config(config),
         "air": lambda: wing_geoms(config),
         "wind": lambda: wind_config(config),

@@ -9,6 +9,7 @@ New tasks are new modules registered in ``TASKS``, not edits of old ones.
 import dataclasses
 from typing import ClassVar
 
+from tombo.config import build_section
 from tombo.tasks.base import Task
 from tombo.tasks.hover import AltitudeTask, HoverTask
 from tombo.tasks.path import ForwardTask, PathTask
@@ -40,11 +41,8 @@ def make(name: str, **params):
 
 def from_section(section: dict):
     """The task of a config's ``[task]`` section: ``section["name"]``'s, built from the keys
-    that are its fields (lists as tuples)."""
-    cls = TASKS[section["name"]]
-    fields = {f.name for f in dataclasses.fields(cls)}
-    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in section.items()
-                  if k in fields})
+    that are its fields (``tombo.config.build_section``)."""
+    return build_section(TASKS[section["name"]], section)
 
 
 __all__ = ["TASKS", "AltitudeTask", "ForwardTask", "HoverTask", "PathTask", "StationTask", "Task",
