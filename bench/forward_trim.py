@@ -72,7 +72,7 @@ def held(m, commands: np.ndarray, pitch: float, speed: float) -> tuple[np.ndarra
     q0 = d.qpos[:7].copy()
     q0[3:7] = [np.cos(pitch / 2), 0.0, np.sin(pitch / 2), 0.0]  # about body y: nose down
     v0 = np.zeros(6)
-    v0[0], v0[2] = speed, 0.0  # along the heading (world x), level
+    v0[0] = speed  # along the heading (world x), level
     f = max(commands[0, 0], 1.0)
     warm = int(round(WARM_S / m.opt.timestep))
     n = int(round(2.0 / f / m.opt.timestep))
