@@ -58,6 +58,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, ClassVar
 
+from tombo.tables import to_dataclass
+
 DEFAULT_PRESET = "paper-12"
 
 
@@ -399,15 +401,6 @@ def load(preset: str | None = None, path: str | Path | None = None,
     return config
 
 
-def build_section(cls: type, values: dict[str, Any]):
-    """``cls`` from the keys of ``values`` that are its fields (lists as tuples): a section's
-    dataclass from its table (the others' keys, such as ``[task]``'s of other tasks, are left
-    out)."""
-    fields = {f.name for f in dataclasses.fields(cls)}
-    return cls(**{k: tuple(v) if isinstance(v, list) else v
-                  for k, v in values.items() if k in fields})
-
-
 def validate(config: dict[str, Any]) -> None:
     """Build every section once from its dataclass, so that a bad value fails here, naming its
     key; then the checks across sections."""
@@ -415,10 +408,10 @@ def validate(config: dict[str, Any]) -> None:
 
     top = {k: v for k, v in config.items() if not isinstance(v, dict)}
     builders = {
-        "": lambda: build_section(Training, top),
-        "episode": lambda: build_section(Episode, config["episode"]),
-        "start": lambda: build_section(variation.Start, config["start"]),
-        "curriculum": lambda: build_section(variation.Curriculum, config["curriculum"]),
+        "": lambda: to_dataclass(Training, top),
+        "episode": lambda: to_dataclass(Episode, config["episode"]),
+        "start": lambda: to_dataclass(variation.Start, config["start"]),
+        "curriculum": lambda: to_dataclass(variation.Curriculum, config["curriculum"]),
         "model": lambda: model_config(config),
         "air": lambda: wing_geoms(config),
         "wind": lambda: wind_config(config),

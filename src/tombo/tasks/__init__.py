@@ -9,7 +9,7 @@ New tasks are new modules registered in ``TASKS``, not edits of old ones.
 import dataclasses
 from typing import ClassVar
 
-from tombo.config import build_section
+from tombo.tables import to_dataclass
 from tombo.tasks.base import Task
 from tombo.tasks.hover import AltitudeTask, HoverTask
 from tombo.tasks.path import ForwardTask, PathTask
@@ -41,8 +41,8 @@ def make(name: str, **params):
 
 def from_section(section: dict):
     """The task of a config's ``[task]`` section: ``section["name"]``'s, built from the keys
-    that are its fields (``tombo.config.build_section``)."""
-    return build_section(TASKS[section["name"]], section)
+    that are its fields (``tombo.tables.to_dataclass``)."""
+    return to_dataclass(TASKS[section["name"]], section)
 
 
 __all__ = ["TASKS", "AltitudeTask", "ForwardTask", "HoverTask", "PathTask", "StationTask", "Task",
