@@ -9,8 +9,9 @@ target: horizontal RMS <= 1 m) and ``eight_wind`` (the 8 m x 4 m figure of eight
 flown by ``tombo.probes.ideal_track``: a flyer that sees the wind, answers at once and flies
 through the air at any horizontal velocity up to a top airspeed, always straight for the
 target. It is off the target only while the wind (with the path's own velocity) outruns that
-airspeed, and then by as little as any flyer of that top airspeed can be: a lower bound of every
-controller's miss. Each test is flown in the very horizontal wind of the pilot's test flight
+airspeed, and then by as little as any flyer of that top airspeed can be that holds the target
+meanwhile (no lag, no acceleration limit; standing off upwind beforehand is measured in
+docs/flight-paths.md). Each test is flown in the very horizontal wind of the pilot's test flight
 (``pilot_targets.SEED``, the same series: seeds, control step) and in ``--others`` other series
 of it (seeds from ``OTHER_SEED``). The anax flyer's top airspeed: ``bench/forward_trim.py``
 (trims found up to 3.4 m/s, none at 3.5 m/s; docs/flight-paths.md). Prints one JSON object.
@@ -35,6 +36,9 @@ import pilot_targets  # noqa: E402  (the tests' paths and winds, as the pilots f
 OTHER_SEED = 9100  # the other series' seeds: sim.individual_seeds(OTHER_SEED, n)
 TESTS = ("station_wind", "eight_wind")
 TARGET_M = 1.0  # both tests' target: RMS <= 1 m
+# station keeping aimed at a point this far upwind [m] (banking ground against the surges),
+# at this top airspeed [m/s], on the test's series
+STANDOFFS, STANDOFF_AIRSPEED = (1.0, 2.0, 4.0, 8.0), 3.5
 
 
 def main() -> int:
@@ -68,7 +72,17 @@ def main() -> int:
                          "others_within_target": round(float(np.mean(other <= TARGET_M)), 3)})
             print(name, rows[-1], file=sys.stderr, flush=True)
         speed = np.linalg.norm(np.diff(target, axis=0) / dt - w[:, 0], axis=1)
-        out["tests"][name] = {"seconds": steps * dt, "rows": rows,
+        standoff = []  # aimed at a point upwind of the target, measured from the target
+        if name == "station_wind":
+            upwind = -np.asarray(wind.steady[:2]) / np.linalg.norm(wind.steady[:2])
+            for d in STANDOFFS:
+                aim = target - target[0] + d * upwind
+                aim[0] = 0.0
+                rms, _ = probes.ideal_track(w[:, :1], dt, STANDOFF_AIRSPEED, aim,
+                                            reference=target - target[0])
+                standoff.append({"upwind_m": d, "test_rms_m": round(float(rms[0]), 2)})
+            print(name, "standoff", standoff, file=sys.stderr, flush=True)
+        out["tests"][name] = {"seconds": steps * dt, "rows": rows, "standoff": standoff,
                               "test_airspeed_needed_p50_p95_max": [
                                   round(float(np.percentile(speed, q)), 2) for q in (50, 95, 100)]}
     out["wall_s"] = round(time.perf_counter() - began, 1)

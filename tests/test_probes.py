@@ -42,6 +42,12 @@ def test_a_target_faster_than_the_airspeed_is_followed_at_the_airspeed():
     assert rms[0] < 1e-12
     with pytest.raises(ValueError, match="target"):
         ideal_track(w, DT, 1.5, target=fast[:-1])
+    # aimed at a point 2 m off, in still air: it reaches it within one step and stays, so its
+    # distance to the reference (the origin) is 2 m at every step end
+    off = np.tile([[2.0, 0.0]], (steps + 1, 1))
+    off[0] = 0.0
+    rms, peak = ideal_track(w, DT, 1e3, target=off, reference=np.zeros((steps + 1, 2)))
+    assert rms[0] == pytest.approx(2.0) and peak[0] == pytest.approx(2.0)
 
 
 def test_the_horizontal_wind_is_the_flights_own_series():

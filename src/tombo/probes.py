@@ -5,7 +5,7 @@ point or a path in a horizontal wind (what any controller could do).
     from tombo import probes
     probes.lift_reserve()["models"]          # bench/lift_margin.py prints it
     airtime, rmse = probes.ideal_hold(probes.vertical_wind(wind, 300.0, seeds), 0.01, 1.0, np.inf)
-    rms, peak = probes.ideal_track(probes.horizontal_wind(wind, 300.0, seeds), 0.025, 3.0)
+    rms, peak = probes.ideal_track(probes.horizontal_wind(wind, 300.0, seeds, 0.01), 0.01, 3.0)
 
 Each is a measurement or a closed-form model, not a result: the reproduction's section 7
 (``tombo_experiments.beyond``) runs them beside its trained controllers.
@@ -155,24 +155,29 @@ def ideal_hold(w: np.ndarray, dt: float, climb: float, sink: float,
     return airtime, np.sqrt(sq / np.round(airtime / dt))
 
 
-def ideal_track(w: np.ndarray, dt: float, airspeed: float,
-                target=None) -> tuple[np.ndarray, np.ndarray]:
+def ideal_track(w: np.ndarray, dt: float, airspeed: float, target=None,
+                reference=None) -> tuple[np.ndarray, np.ndarray]:
     """An idealised horizontal keeper in the horizontal wind ``w`` (T, n, 2) [m/s], each value
     held over a step of ``dt`` s: a flyer that sees the wind, answers at once and flies through
     the air at any horizontal velocity of magnitude up to ``airspeed`` [m/s], always straight
     towards the target's next position (a = clip_|.|(g - w, airspeed) with the ground velocity
     g = (target(t + dt) - x) / dt: it cancels the wind and the error within one step where it
     can). ``target`` (T + 1, 2) [m]: the target at the step ends (default: the origin; the
-    flyer starts on it).
-    Returns each flight's RMS distance to the target at the step ends [m] and its largest.
+    flyer starts on it). ``reference`` (T + 1, 2) [m]: where the distances are measured from
+    (default: the target; another one measures a keeper aimed off the point, e.g. upwind).
+    Returns each flight's RMS distance to the reference at the step ends [m] and its largest.
     It is off the target only while the wind, or the wind and the target's motion together,
-    outrun ``airspeed``, and then as little as any flyer with that airspeed can be (no
-    acceleration limit, no lag: a lower bound for every controller of that top airspeed)."""
+    outrun ``airspeed``, and then as little as any flyer with that airspeed can be that holds
+    the target meanwhile (no acceleration limit, no lag; a controller could stand off upwind
+    beforehand, at a cost in precision, as ``ideal_hold``'s could bank altitude)."""
     w = np.asarray(w, dtype=np.float64)
     steps, n, _ = w.shape
     p = np.zeros((steps + 1, 2)) if target is None else np.asarray(target, dtype=np.float64)
     if p.shape != (steps + 1, 2):
         raise ValueError(f"target must be ({steps + 1}, 2), got {p.shape}")
+    ref = p if reference is None else np.asarray(reference, dtype=np.float64)
+    if ref.shape != (steps + 1, 2):
+        raise ValueError(f"reference must be ({steps + 1}, 2), got {ref.shape}")
     x = np.tile(p[0], (n, 1))
     sq, peak = np.zeros(n), np.zeros(n)
     for k in range(steps):
@@ -180,7 +185,7 @@ def ideal_track(w: np.ndarray, dt: float, airspeed: float,
         norm = np.linalg.norm(a, axis=1, keepdims=True)
         a *= np.minimum(1.0, airspeed / np.maximum(norm, 1e-300))
         x = x + (w[k] + a) * dt
-        d = np.linalg.norm(x - p[k + 1], axis=1)
+        d = np.linalg.norm(x - ref[k + 1], axis=1)
         sq += d * d
         peak = np.maximum(peak, d)
     return np.sqrt(sq / steps), peak
