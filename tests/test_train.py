@@ -210,6 +210,28 @@ def test_keep_validated_holds_the_best_validated_mean(tmp_path):
         _config(**{**VALIDATED, "episode.validation_flights": 0})
 
 
+def test_validation_wind_top_blows_the_same_draws_at_the_top_speed():
+    from tombo import validation
+    from tombo.model import build_model
+
+    draws = _config(**VALIDATED)
+    top = _config(**{**VALIDATED, "episode.validation_wind": "top"})
+    model = build_model(cfg.model_config(draws))
+    (s0, w0), (s1, w1) = (validation.Validator(c, model).sets for c in (draws, top))
+    d0, d1 = w0[1].wind_draws, w1[1].wind_draws
+    speed = np.hypot(d1.steady[:, 0], d1.steady[:, 1])
+    np.testing.assert_allclose(speed, 1.5, rtol=1e-12)  # the top of random_speed [0, 1.5]
+    assert np.hypot(d0.steady[:, 0], d0.steady[:, 1]).max() < 1.5  # draws: below it
+    np.testing.assert_allclose(np.arctan2(d1.steady[:, 1], d1.steady[:, 0]),
+                               np.arctan2(d0.steady[:, 1], d0.steady[:, 0]), rtol=1e-12)
+    for name in ("gust_peak", "gust_start", "gust_duration"):  # the same gusts
+        np.testing.assert_array_equal(getattr(d1, name), getattr(d0, name))
+    np.testing.assert_array_equal(w1[1].start[0], w0[1].start[0])  # the same starts
+    assert s1[1].wind_draws is None  # still air stays still
+    with pytest.raises(cfg.ConfigError, match="validation_wind"):
+        _config(**{**VALIDATED, "episode.validation_wind": "strongest"})
+
+
 def test_resume_after_an_interruption_is_bit_identical(reference, tmp_path):
     run, result = reference
     target = tmp_path / "interrupted"

@@ -139,11 +139,16 @@ class Episode:
     once in the full wind."""
     validation_seconds: float = 30.0
     """keep = "validated": [s] of each validation flight."""
+    validation_wind: str = "draws"
+    """keep = "validated": the validation's wind flights in the training's wind draws
+    ("draws"), or the same draws with every steady wind at the top of wind.random_speed
+    ("top": the strongest wind training meets)."""
 
     CHOICES: ClassVar[dict[str, tuple]] = {
         "after_touch": ("hold", "simulate"),
         "aggregate": ("mean", "quantile"),
         "keep": ("best", "latest", "mean", "validated"),  # tombo.keep.KEEPS
+        "validation_wind": ("draws", "top"),
     }
 
     def __post_init__(self):

@@ -11,7 +11,10 @@ measured: docs/beyond.md, "Why the presets' values").
 A validator flies the candidate on fixed flights that training never flies: the same
 ``validation_flights`` random starts (the config's ``[start]``) once in still air and once in
 the config's full wind (its draws, turbulence and gusts, after the curriculum), each
-``validation_seconds`` long, in the training's drag. Its score is the mean of the two
+``validation_seconds`` long, in the training's drag. With ``episode.validation_wind = "top"``
+the wind flights keep those draws (directions, gusts, turbulence seeds) but every steady wind
+blows at the top of ``wind.random_speed``: the strongest wind training meets, where the draws
+give most flights a light one. Its score is the mean of the two
 conditions' aggregate fitness (``episode.aggregate``); every candidate meets the same flights,
 so scores of different generations compare. Validation runs from the curriculum's end (before
 it, the means have not met the wind) every ``validate_every`` generations, and at the last one.
@@ -43,6 +46,18 @@ def still_config(config: dict) -> dict:
     w.update(steady=[0.0, 0.0, 0.0], turbulence="none", gust=[0.0, 0.0, 0.0],
              random_speed=[0.0, 0.0], random_gust=0.0, random_vertical=[0.0, 0.0],
              turbulence_scale=1.0)
+    return c
+
+
+def wind_flights_config(config: dict) -> dict:
+    """The config of the validation's wind flights (``episode.validation_wind``): the full wind,
+    or with ``"top"`` every draw's steady speed at the top of ``wind.random_speed`` (the same
+    random numbers are drawn, so directions and gusts are those of ``"draws"``)."""
+    if config["episode"]["validation_wind"] != "top":
+        return config
+    c = copy.deepcopy(config)
+    top = float(c["wind"]["random_speed"][1])
+    c["wind"]["random_speed"] = [top, top]
     return c
 
 
@@ -90,7 +105,7 @@ class Validator:
         self.task = cfg.task(config)
         self.ranges = wings.command_ranges(model)
         self.sets = [(c, variation.Conditions.draw(c, model, seed, 1))
-                     for c in (still_config(full), full)]
+                     for c in (still_config(full), wind_flights_config(full))]
         self.evaluator = make_evaluator(config, model, n)
 
     def due(self, generation: int) -> bool:
