@@ -519,9 +519,13 @@ launch = mujoco.viewer.launch_passive
 seen = {{}}
 def spy(*a, **k):
     v = launch(*a, **k)
-    def close():
-        time.sleep(1.5)
-        seen["ngeom"] = v.user_scn.ngeom
+    def close():  # the most path geoms seen within 20 s, read under the viewer's lock (the
+        # replay clears and redraws them each frame; a loaded machine may draw late)
+        seen["ngeom"], end = 0, time.monotonic() + 20.0
+        while seen["ngeom"] <= 10 and time.monotonic() < end:
+            time.sleep(0.1)
+            with v.lock():
+                seen["ngeom"] = max(seen["ngeom"], v.user_scn.ngeom)
         v.close()
     threading.Thread(target=close, daemon=True).start()
     return v
