@@ -35,8 +35,7 @@ INTRO = ("`tombo train --preset dragonfly`: the anax flyer (section 8) trained b
          "{gate}), and the natural-flight costs of `tombo.tasks.base`: the commands' rate of "
          "change (`w_command_rate` {w_rate:g}) and turning about the vertical (`w_turn` "
          "{w_turn:g} at `turn_scale` {scale:g} rad/s). The kept controller is CMA-ES's mean "
-         "validated on fixed flights (`keep = \"validated\"`, their winds `validation_wind = "
-         "\"{vwind}\"`). Every number below is measured "
+         "validated on fixed flights (`keep = \"validated\"`). Every number below is measured "
          "by this run; the tests fly {seconds:g} s in random drag with test seeds training "
          "never used (`tombo eval --seed {test_seed} + 100 x condition + training seed`).")
 TIMING = ("Training time per seed, wall and CPU (user + system over every thread); the machine "
@@ -133,8 +132,7 @@ def markdown(r: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
         observations=n["observations"], trim=f"({trim}: Hz, rad, rad, rad, rad, rad)",
         tol=t["tolerance"], w_wide=t["w_wide"], wide_tol=t["wide_tolerance"],
         gate=str(t["upright_gate"]).lower(), w_rate=t["w_command_rate"], w_turn=t["w_turn"],
-        scale=t["turn_scale"], vwind=ep["validation_wind"], seconds=seconds,
-        test_seed=TEST_SEED), ""]
+        scale=t["turn_scale"], seconds=seconds, test_seed=TEST_SEED), ""]
 
     trained = r["main"]["trained"]
     lines += ["### Training", "", TIMING.format(cores=2, target=TARGET_TRAIN_S / 60), "",
