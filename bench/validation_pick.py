@@ -31,6 +31,7 @@ import numpy as np
 from tombo import config as cfg
 from tombo import runs, sim, validation, wings
 from tombo.controllers.ann import MLP
+from tombo.io import write_text
 from tombo.model import build_model, build_model_and_xml
 from tombo.tasks.base import flight_metrics
 from tombo_experiments.dragonfly import TARGET_WIND_RMSE_M, test_winds
@@ -39,13 +40,11 @@ RULES = ("draws", "top")
 WIND_TEST = "wind 3 m/s, its own turbulence"
 
 
-def means(run: Path, config: dict, size: int) -> tuple[np.ndarray, np.ndarray]:
-    """The validated generations and CMA-ES's mean after each (from the checkpoints)."""
-    generations = runs.read_validation(run)["generation"].astype(int)
+def means(run: Path, config: dict, size: int, generations: np.ndarray) -> np.ndarray:
+    """CMA-ES's mean after each of the validated ``generations`` (from the checkpoints)."""
     opt = cfg.optimizer(config, size)
-    genomes = [opt.center(runs.optimizer_state(opt, runs.load_checked(
-        runs.checkpoint_path(run, int(g)), "checkpoint"))) for g in generations]
-    return generations, np.stack(genomes)
+    return np.stack([opt.center(runs.optimizer_state(opt, runs.load_checked(
+        runs.checkpoint_path(run, int(g)), "checkpoint"))) for g in generations])
 
 
 def scores(config: dict, model, genomes: np.ndarray, generations: np.ndarray,
@@ -71,11 +70,8 @@ def test_flights(config: dict, genomes: np.ndarray, test_seed: int, seconds: flo
                        control_dt=c["episode"]["control_dt"], model_xml=xml)
     target = cfg.task(c).target
     seeds = np.repeat(sim.individual_seeds(test_seed, 1), len(genomes))
-    try:
-        r = ev.run(net, seconds, seeds=seeds, wind=test_winds(seconds)[WIND_TEST],
-                   stop_on_touch=True, target=target)
-    finally:
-        getattr(ev, "close", lambda: None)()
+    r = ev.run(net, seconds, seeds=seeds, wind=test_winds(seconds)[WIND_TEST],
+               stop_on_touch=True, target=target)
     m = flight_metrics(r, target[2], target[:2])
     return {"airtime_s": np.asarray(r.airtime, float),
             "altitude_rmse_m": np.asarray(m["altitude_rmse_m"], float)}
@@ -85,8 +81,9 @@ def study(run: Path, seconds: float, test_seed: int, threads: int | None) -> dic
     config = cfg.loads((run / "config.toml").read_text())
     model = build_model(cfg.model_config(config))
     size = cfg.network_spec(config).size
-    generations, genomes = means(run, config, size)
     rows = runs.read_validation(run)
+    generations = rows["generation"].astype(int)
+    genomes = means(run, config, size, generations)
     by_rule = {rule: scores(config, model, genomes, generations, rule) for rule in RULES}
     own = config["episode"]["validation_wind"]
     if not np.array_equal(by_rule[own], rows["score"]):
@@ -127,7 +124,6 @@ def main(argv=None) -> int:
                   f"{rule} generation {g} ({'holds' if r['kept_holds'][rule] else 'misses'})"
                   for rule, g in r["kept"].items()), flush=True)
         if a.json:
-            from tombo.io import write_text
             write_text(a.json, json.dumps(out, indent=1))
     return 0
 
