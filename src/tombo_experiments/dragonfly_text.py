@@ -60,11 +60,11 @@ WING = ("The wing motion: training seed 0's controller in still air, every physi
         "interaction, so nothing in it rewards any particular phase.")
 ABLATION = ("The ablation: the preset with one fitness term removed at a time (the upright "
             "gate, which it also sets, was ablated for the seed's flyer in section 7), trained "
-            "with training seed 0 only for {gens} generations ({n} seed per arm and half the "
-            "preset's budget, for CPU), beside the preset's own seed-0 controller after as many "
-            "generations (its checkpoint), each tested as above but for {seconds:g} s (the gust "
-            "at {gust_at:g} s), in still air and in the 3 m/s wind. One seed per arm tells a "
-            "large effect from none, not a small one from noise.")
+            "with training seed 0 only for {gens} generations ({n} seed per arm and {gens} of "
+            "the preset's {full} generations, for CPU), beside the preset's own seed-0 "
+            "controller after as many generations (its checkpoint), each tested as above but "
+            "for {seconds:g} s (the gust at {gust_at:g} s), in still air and in the 3 m/s "
+            "wind. One seed per arm tells a large effect from none, not a small one from noise.")
 
 NO_ABLATION = ("Not run in this report (`tombo_experiments.dragonfly.ABLATION_IN_FULL_RUN` is "
                "off). The arms (`tombo_experiments.dragonfly.ABLATION`, each training seed 0 "
@@ -228,7 +228,7 @@ def markdown(r: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
                          for name, o in ABLATION_ARMS.items())
         lines += [NO_ABLATION.format(arms=arms, gens=ABLATION_GENERATIONS), ""]
         return lines
-    lines += [ABLATION.format(n=1, gens=r["ablation_generations"],
+    lines += [ABLATION.format(n=1, gens=r["ablation_generations"], full=c["generations"],
                               seconds=r["ablation_seconds"],
                               gust_at=min(150.0, r["ablation_seconds"] / 2)), "",
               "| arm | still air: airtime [s] / RMS [m] / upside down [%] | wind: airtime [s] / "
