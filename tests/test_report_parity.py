@@ -58,17 +58,21 @@ def test_rank_sum_p_extremes_and_ties():
     assert parity.rank_sum_p([2.0] * 3, [2.0] * 10) == 1.0  # all tied: no evidence
 
 
-def test_plan_trains_the_baseline_then_each_variation_its_seeds():
+def test_plan_trains_the_baseline_then_each_study_its_seeds():
     items = parity.plan()
     names = [name for name, *_ in items]
     assert names[:10] == [f"paper-12-seed{s}" for s in range(10)]  # experiment 3's run names
-    assert len(names) == len(set(names)) == 10 + sum(v.seeds for v in parity.VARIATIONS)
-    expected = [(v.key, s) for v in parity.VARIATIONS for s in range(v.seeds)]
+    assert len(names) == len(set(names)) == 10 + sum(v.seeds for v in parity.STUDIES)
+    assert sorted(v.key for v in parity.STUDIES) == sorted(
+        v.key for v in parity.VARIATIONS + parity.WIND_TRAININGS)
+    expected = [(v.key, s) for v in parity.STUDIES for s in range(v.seeds)]
     assert [(v.key, seed) for _, seed, _, v in items[10:]] == expected
+    assert items[10][3] == parity.WIND_TRAININGS[0]  # the seed's steady wind first
     for name, seed, overrides, v in items[10:]:
         assert name == f"parity-{v.key}-seed{seed}" and overrides == v.overrides
-        assert len(overrides) == 1  # each varied alone
-    planned = [v for v in parity.VARIATIONS if v.seeds]  # quick: one seed of each planned
+        if isinstance(v, parity.Variation):
+            assert len(overrides) == 1  # each varied alone
+    planned = [v for v in parity.STUDIES if v.seeds]  # quick: one seed of each planned
     assert len(parity.plan(2, 1)) == 2 + len(planned) and planned
 
 
@@ -82,6 +86,19 @@ def test_every_variation_is_a_valid_config_that_differs_from_paper12_in_one_key(
         section, name = key.split(".")
         assert varied[section][name] == value != base[section][name]
         assert cfg.identity({**varied, section: base[section]}) == cfg.identity(base)
+
+
+def test_each_wind_training_trains_in_its_test_wind_and_differs_only_in_the_wind():
+    from tombo import config as cfg
+
+    base = cfg.load(preset="paper-12")
+    tests = parity.winds()
+    assert [w.wind for w in parity.WIND_TRAININGS] == list(tests)
+    for w in parity.WIND_TRAININGS:
+        trained = cfg.load(preset="paper-12", overrides=w.overrides)
+        assert cfg.identity({**trained, "wind": base["wind"]}) == cfg.identity(base)
+        assert cfg.wind_config(trained) == tests[w.wind]  # the training's wind is the test's
+    assert tests["steady"].turbulence == "none" and tuple(tests["steady"].steady) == parity.WIND
 
 
 class _Rep:
@@ -126,7 +143,8 @@ def _fixture(tmp_path, n=10, m=3) -> parity.ParityResults:
     return parity.ParityResults(
         baseline, {v.key: flights(m, 10, 110) for v in parity.VARIATIONS},
         {label: flights(n, 1, 120) for label in parity.winds()},
-        {f"paper-12-seed{s}": 113000.0 + 17 * s for s in range(n)}, 120.0, 120, 600.0)
+        {f"paper-12-seed{s}": 113000.0 + 17 * s for s in range(n)}, 120.0, 120, 600.0,
+        {label: flights(5, 1, 120) for label in parity.winds()})
 
 
 def _tables_whole(lines):
@@ -158,6 +176,13 @@ def test_sections_carry_every_number_of_the_fixture(tmp_path):
     for label, pairs in r.wind.items():
         a = r.airtimes(pairs)
         assert f"{np.median(a):.1f} [{a.min():.1f} - {a.max():.1f}]" in text and label in text
+        trained = r.airtimes(r.wind_trained[label])
+        assert ", ".join(f"{s}: {f.airtime_s:.1f}" for s, f in r.wind_trained[label]) in text
+        assert (f"median {np.median(trained):.1f} s against {np.median(a):.1f} s, rank-sum p = "
+                f"{parity.rank_sum_p(trained, a):.2f}") in text
+    assert text.count(parity_text.SEED_WIND) == 1  # on the row trained in the steady wind
+    row = next(line for line in text.split("\n") if parity_text.SEED_WIND in line)
+    assert row.startswith("| steady (2 m/s along x) | steady (2 m/s along x) |")
     for choice in parity.NOT_VARIED:
         assert choice in text
     assert "figures/parity_airtime.png" in text

@@ -11,12 +11,14 @@
    the rest paper-12), trained with the first ``Variation.seeds`` training seeds and tested in
    the same test.
 3. Experiment 5 as the seed wrote it (§6: the air velocity is "model velocity + wind speed", a
-   steady wind, nothing else): the baseline controllers flown in the test with a steady wind
-   ``WIND`` and no turbulence, and as a variant with the wind's own Dryden turbulence
-   (``--turbulence wind``: intensities from the steady wind's speed).
+   steady wind, nothing else): ``WIND_TRAININGS``: paper-12 trained in the steady wind ``WIND``
+   (no turbulence) and tested in it, and as a variant trained and tested with the wind's own
+   Dryden turbulence (``--turbulence wind``: intensities from the steady wind's speed); beside
+   them the baseline controllers (trained in still air) flown in both winds.
 
 Runs land in ``DIR/runs`` (``paper-12-seedS`` as experiment 3's, ``parity-KEY-seedS``); a run
-whose config matches is reused, an unfinished one resumed. Test flights are cached beside their
+whose config matches is reused, an unfinished one resumed (``parity-KEY-seedS`` also for
+``WIND_TRAININGS``' keys). Test flights are cached beside their
 trajectories (``DIR/flights/NAME.json``, keyed by the controller file's digest and the test), so
 a second report costs no flight.
 """
@@ -50,9 +52,9 @@ class Variation:
     # is the other reading at least as faithful to the seed's text as the preset's? (only such
     # a reading may replace a paper default, and only where it flies longer)
     as_faithful: bool
-    # training seeds 0 .. seeds-1: the plan's budget for it (one 120-generation run takes 8-30
-    # min on the shared 2 cores; the plan is what one session trained, the likeliest to matter
-    # first; 0: not yet, the report lists it as not varied)
+    # training seeds 0 .. seeds-1: the plan's budget for it (a 120-generation paper-12 run takes
+    # ~4.5 min on 2 idle cores; the plan is what was trained for the report; 0: not yet, the
+    # report lists it as not varied)
     seeds: int
 
     @property
@@ -68,16 +70,44 @@ VARIATIONS = (
     Variation("cd2", {"air.cd": 2.0}, "drag coefficient C_D (Eq. 1 names it, gives no value)",
               "1.2: a square flat plate broadside to the flow (1.17-1.28)",
               "2.0: a flat plate broadside in two-dimensional flow (1.98), the long-wing limit",
-              False, 2),  # the seed's boxes are short plates (the wings' aspect ratio ~3.4)
+              False, 5),  # the seed's boxes are short plates (the wings' aspect ratio ~3.4)
     Variation("control60", {"episode.control_dt": 0.0165}, "control rate",
               "100 Hz, from the convergence study",
               "60.6 Hz: the network once per PhysX step at its default 1/60 s (0.0165 s, the "
-              "nearest whole number of the 0.5 ms physics steps)", True, 0),
+              "nearest whole number of the 0.5 ms physics steps)", True, 5),
     Variation("uniform-mutation", {"ga.mutation": "uniform"}, "GA mutation operator",
               "gaussian, sigma 0.3 (a local step)",
               "uniform: a mutated gene drawn afresh from the initial distribution, the classic "
-              "GA's operator", True, 0),
+              "GA's operator", True, 5),
+    Variation("roulette", {"ga.selection": "roulette"}, "GA parent selection",
+              "tournament of 3 (depends on the fitness's order only)",
+              "roulette: fitness-proportional (less the worst finite fitness), the simple GA's "
+              "selection", True, 5),
+    Variation("elites1", {"ga.elites": 1}, "number of elites (\"elitist\")",
+              "2 of 50: the best and the runner-up",
+              "1: the best alone, the least that \"elitist\" needs", True, 5),
 )
+
+
+@dataclasses.dataclass(frozen=True)
+class WindTraining:
+    """Experiment 5 re-run: paper-12 trained in a wind of ``winds()`` and tested in it."""
+
+    key: str  # run names: parity-KEY-seedS
+    wind: str  # the wind's label in ``winds()``: the test's, and the training's
+    overrides: dict  # the training's config keys, the rest paper-12's
+    seeds: int  # training seeds 0 .. seeds-1 (as Variation.seeds)
+
+
+WIND_TRAININGS = (
+    WindTraining("steady-wind", "steady", {"wind.steady": list(WIND)}, 5),  # the seed's §6
+    WindTraining("turbulent-wind", "steady + turbulence wind",
+                 {"wind.steady": list(WIND), "wind.turbulence": "wind"}, 5),
+)
+
+# The order the studies train in after the baseline: the seed's wind first (the issue names it),
+# then the open choices, C_D first (every force of Eq. 1 scales with it), the wind's variant last.
+STUDIES = (WIND_TRAININGS[0], *VARIATIONS, WIND_TRAININGS[1])
 
 # The open choices this plan does not vary (named in the report), each with what it would take.
 NOT_VARIED = (
@@ -85,8 +115,7 @@ NOT_VARIED = (
     "config key yet)",
     "the twist law (the upstroke's feathering, 'rowing'; a law in tombo.wings' C source)",
     "the activations (tanh hidden, logistic outputs; no config key yet)",
-    "the GA's parent selection (tournament of 3; roulette and rank exist as ga.selection), "
-    "number of elites (2) and mutation sigma (0.3)",
+    "the GA's mutation sigma (0.3) and tournament size (3)",
 )
 
 
@@ -94,16 +123,17 @@ def baseline_name(seed: int) -> str:
     return f"paper-12-seed{seed}"
 
 
-def variation_name(v: Variation, seed: int) -> str:
+def variation_name(v, seed: int) -> str:
+    """A study's run: a Variation's or a WindTraining's."""
     return f"parity-{v.key}-seed{seed}"
 
 
 def plan(baseline_seeds: int = BASELINE_SEEDS, variation_seeds: int | None = None):
-    """The trainings in the order they run: [(name, seed, overrides, variation or None)]: the
-    baseline seeds, then each variation's seeds (``Variation.seeds``, at most
-    ``variation_seeds``: quick), in ``VARIATIONS`` order."""
+    """The trainings in the order they run: [(name, seed, overrides, study or None)]: the
+    baseline seeds, then each study's seeds (a Variation or WindTraining: ``seeds``, at most
+    ``variation_seeds``: quick), in ``STUDIES`` order."""
     items = [(baseline_name(s), s, {}, None) for s in range(baseline_seeds)]
-    for v in VARIATIONS:
+    for v in STUDIES:
         n = v.seeds if variation_seeds is None else min(v.seeds, variation_seeds)
         items += [(variation_name(v, s), s, dict(v.overrides), v) for s in range(n)]
     return items
@@ -159,6 +189,8 @@ class ParityResults:
     test_seconds: float
     generations: int  # of every training run
     wall_s: float = 0.0
+    # WindTraining.wind -> [(seed, Flight)]: trained in that wind, tested in it
+    wind_trained: dict = dataclasses.field(default_factory=dict)
 
     def airtimes(self, pairs) -> np.ndarray:
         return np.array([f.airtime_s for _, f in pairs], float)
@@ -176,20 +208,27 @@ def run(rep, baseline_seeds: int = BASELINE_SEEDS,
         items = items[:baseline_seeds + upto]
     trained = train_all(rep, items)
     baseline, variations = [], {v.key: [] for v in VARIATIONS}
+    wind_trained = {w.wind: [] for w in WIND_TRAININGS}
     fitness = {}
+    tests = winds()
     for name, seed, _, v in items:
         run_dir = trained[name]
         fitness[name] = float(tombo_runs.read_metrics(run_dir)["best"][-1])
+        if isinstance(v, WindTraining):
+            wind_trained[v.wind].append((seed, cached_test(
+                rep, run_dir / "best.npz", f"parity-{name}", seed, wind=tests[v.wind])))
+            continue
         flight = cached_test(rep, run_dir / "best.npz", f"parity-{name}", seed)
         (baseline if v is None else variations[v.key]).append((seed, flight))
     wind = {}
-    for label, w in winds().items():
+    for label, w in tests.items():
         slug = "".join(c if c.isalnum() else "-" for c in label)
         wind[label] = [(seed, cached_test(rep, trained[baseline_name(seed)] / "best.npz",
                                           f"parity-wind-{slug}-seed{seed}", seed, wind=w))
                        for seed in range(baseline_seeds)]
     return ParityResults(baseline, variations, wind, fitness, rep.budget.test_seconds,
-                         rep.config("paper-12", 0, "g120")["generations"])
+                         rep.config("paper-12", 0, "g120")["generations"],
+                         wind_trained={k: v for k, v in wind_trained.items() if v})
 
 
 def summary(r: ParityResults) -> dict:
@@ -201,6 +240,7 @@ def summary(r: ParityResults) -> dict:
     return {"baseline": rows(r.baseline),
             "variations": {k: rows(v) for k, v in r.variations.items()},
             "wind": {k: rows(v) for k, v in r.wind.items()},
+            "wind_trained": {k: rows(v) for k, v in r.wind_trained.items()},
             "best_fitness": r.fitness, "test_seconds": r.test_seconds,
             "generations": r.generations}
 
@@ -250,6 +290,8 @@ def figures(r: ParityResults, folder: Path) -> dict[str, Path]:
             groups[v.label] = list(r.airtimes(r.variations[v.key]))
     for label, pairs in r.wind.items():
         groups[f"paper-12, wind: {label}"] = list(r.airtimes(pairs))
+    for label, pairs in r.wind_trained.items():
+        groups[f"paper-12 trained in wind: {label}"] = list(r.airtimes(pairs))
     return {"parity_airtime": f.airtime_distributions(
         groups, folder / "parity_airtime.png", r.test_seconds,
         marks={f"seed (paper): ~{PAPER_AIRTIME_S:g} s": PAPER_AIRTIME_S})}

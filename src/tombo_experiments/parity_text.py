@@ -14,6 +14,7 @@ from tombo_experiments.parity import (
     PAPER_AIRTIME_S,
     VARIATIONS,
     WIND,
+    WIND_TRAININGS,
     ParityResults,
     rank_sum_p,
     reach,
@@ -44,11 +45,14 @@ NOT_VARIED_TEXT = ("Not varied in this run (each would need its own trainings): 
 INTRO_5B = ("Seed §6 implements wind as \"model velocity + wind speed\": each drag point's air "
             "velocity is its velocity less a steady wind, and nothing else; section 5 adds "
             "moderate Dryden turbulence, which the seed never names (its intensity is that of a "
-            "15 m/s wind). Here the {n} controllers of section 3b (trained in still air: the "
-            "seed does not say its wind runs were trained in wind) fly the seed's test in a "
-            "steady {speed:g} m/s wind along x with no turbulence, and, as a variant, with the "
-            "wind's own turbulence (`--turbulence wind`: MIL-F-8785C's low-altitude "
-            "intensities for the steady wind's speed).")
+            "15 m/s wind). Here `paper-12` is trained for {g} generations in a steady {speed:g} "
+            "m/s wind along x with no turbulence and flies the seed's test in it, as the seed's "
+            "experiment 5 was written, and, as a variant, trained and tested with the wind's own "
+            "turbulence (`--turbulence wind`: MIL-F-8785C's low-altitude intensities for the "
+            "steady wind's speed). Beside them the {n} controllers of section 3b (trained in "
+            "still air) fly the same two tests.")
+TRAINED_VS_STILL = ("Trained in the wind against trained in still air, in the same test ({label}): "
+                    "median {a:.1f} s against {b:.1f} s, rank-sum p = {p:.2f}: {verdict}.")
 SEED_WIND = ("\"we implemented wind as model velocity + wind speed, but the simulation exploded "
              "numerically and the experiment failed\" (§6)")
 
@@ -159,24 +163,43 @@ def _kept(r: ParityResults, ran, base) -> str:
 
 def section_5b(r: ParityResults, out, figs: dict) -> list[str]:
     still = r.baseline
-    rows = [("still air (section 3b)", still, "-")]
-    rows += [(f"{label} ({WIND[0]:g} m/s along x)", pairs, SEED_WIND if i == 0 else "-")
-             for i, (label, pairs) in enumerate(r.wind.items())]
+    along = f"{WIND[0]:g} m/s along x"
+    rows = [("still air", "still air (section 3b)", still, "-")]
+    for label, pairs in r.wind.items():
+        rows.append((f"{label} ({along})", "still air (section 3b)", pairs, "-"))
+        if r.wind_trained.get(label):
+            quote = SEED_WIND if label == WIND_TRAININGS[0].wind else "-"
+            rows.append((f"{label} ({along})", f"{label} ({along})", r.wind_trained[label],
+                         quote))
+    g = r.generations
     lines = [f"## 5b. {TITLE_5B}", "",
-             INTRO_5B.format(n=len(still), speed=float(np.linalg.norm(WIND))), "",
-             "| test wind | airtime [s]: median [min - max] | flew the whole test | altitude "
-             "RMS error while airborne [m] | failed simulations | seed (paper) | verdict |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
-    for label, pairs, quote in rows:
+             INTRO_5B.format(g=g, n=len(still), speed=float(np.linalg.norm(WIND))), "",
+             "| test wind | trained in | airtime [s]: median [min - max] | flew the whole test "
+             "| altitude RMS error while airborne [m] | failed simulations | airtime per "
+             "training seed [s] | seed (paper) | verdict |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for test, trained_in, pairs, quote in rows:
         a = r.airtimes(pairs)
         failed = sum(f.failed for _, f in pairs)
         whole = int(np.sum(a >= r.test_seconds - 1e-9))
         verdict = "-" if quote == "-" else (
             "beats: the simulation ran" if failed == 0 else "simulations failed")
-        lines.append(f"| {label} | {_range(a)} | {whole} of {len(a)} | "
-                     f"{_range([f.altitude_rmse_m for _, f in pairs])} | {failed} | {quote} | "
-                     f"{verdict} |")
-    lines += ["", "Per training seed (airtime [s]): " + "; ".join(
-        f"seed {seed}: " + ", ".join(f"{pairs[i][1].airtime_s:.1f}" for _, pairs, _ in rows)
-        for i, (seed, _) in enumerate(still)) + " (in the order of the table's rows).", ""]
+        per_seed = ", ".join(f"{seed}: {f.airtime_s:.1f}" for seed, f in pairs)
+        lines.append(f"| {test} | {trained_in} | {_range(a)} | {whole} of {len(a)} | "
+                     f"{_range([f.altitude_rmse_m for _, f in pairs])} | {failed} | {per_seed} "
+                     f"| {quote} | {verdict} |")
+    lines.append("")
+    for label, pairs in r.wind_trained.items():
+        a, b = r.airtimes(pairs), r.airtimes(r.wind[label])
+        p = rank_sum_p(a, b)
+        verdict = (f"no shift shown (with {len(a)} seed(s) p >= "
+                   f"{2 / math.comb(len(a) + len(b), len(a)):.3f})" if p >= SIGNIFICANCE else
+                   "training in the wind flies " + ("longer" if np.median(a) > np.median(b)
+                                                    else "shorter"))
+        lines += [TRAINED_VS_STILL.format(label=label, a=np.median(a), b=np.median(b), p=p,
+                                          verdict=verdict), ""]
+    untrained = [w.wind for w in WIND_TRAININGS if not r.wind_trained.get(w.wind)]
+    if untrained:
+        lines += [f"Not trained in this run: {', '.join(untrained)} (flown by the still-air "
+                  "controllers only).", ""]
     return lines
