@@ -74,18 +74,18 @@ VARIATIONS = (
     Variation("control60", {"episode.control_dt": 0.0165}, "control rate",
               "100 Hz, from the convergence study",
               "60.6 Hz: the network once per PhysX step at its default 1/60 s (0.0165 s, the "
-              "nearest whole number of the 0.5 ms physics steps)", True, 5),
+              "nearest whole number of the 0.5 ms physics steps)", True, 3),
     Variation("uniform-mutation", {"ga.mutation": "uniform"}, "GA mutation operator",
               "gaussian, sigma 0.3 (a local step)",
               "uniform: a mutated gene drawn afresh from the initial distribution, the classic "
-              "GA's operator", True, 5),
+              "GA's operator", True, 3),
     Variation("roulette", {"ga.selection": "roulette"}, "GA parent selection",
               "tournament of 3 (depends on the fitness's order only)",
               "roulette: fitness-proportional (less the worst finite fitness), the simple GA's "
-              "selection", True, 5),
+              "selection", True, 3),
     Variation("elites1", {"ga.elites": 1}, "number of elites (\"elitist\")",
               "2 of 50: the best and the runner-up",
-              "1: the best alone, the least that \"elitist\" needs", True, 5),
+              "1: the best alone, the least that \"elitist\" needs", True, 3),
 )
 
 
@@ -102,7 +102,7 @@ class WindTraining:
 WIND_TRAININGS = (
     WindTraining("steady-wind", "steady", {"wind.steady": list(WIND)}, 5),  # the seed's §6
     WindTraining("turbulent-wind", "steady + turbulence wind",
-                 {"wind.steady": list(WIND), "wind.turbulence": "wind"}, 5),
+                 {"wind.steady": list(WIND), "wind.turbulence": "wind"}, 3),
 )
 
 # The order the studies train in after the baseline: the seed's wind first (the issue names it),
