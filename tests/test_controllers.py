@@ -19,11 +19,17 @@ def test_genome_sizes_are_the_seeds_layers():
     assert NetworkSpec(outputs=6).size == 390
     with pytest.raises(ValueError, match="12 or 6"):
         NetworkSpec(outputs=8)
+    with pytest.raises(ValueError, match="hidden_activation must be 'tanh' or 'logistic'"):
+        NetworkSpec(hidden_activation="relu")
 
 
-def test_network_against_a_plain_loop(ranges):
+HIDDEN = {"tanh": np.tanh, "logistic": lambda a: 1 / (1 + np.exp(-a))}
+
+
+@pytest.mark.parametrize("activation", HIDDEN)
+def test_network_against_a_plain_loop(ranges, activation):
     rng = np.random.default_rng(0)
-    spec = NetworkSpec(outputs=12)
+    spec = NetworkSpec(outputs=12, hidden_activation=activation)
     genomes = rng.normal(size=(5, spec.size))
     obs = rng.uniform(-1, 1, (5, 9))
     obs[:, 4] = rng.uniform(0, 20, 5)
@@ -36,7 +42,7 @@ def test_network_against_a_plain_loop(ranges):
         b2 = g[528:]
         x = obs[p].copy()
         x[4] /= 10.0  # altitude scaled: the 10 m target becomes 1
-        y = 1 / (1 + np.exp(-(np.tanh(x @ w1 + b1) @ w2 + b2)))
+        y = 1 / (1 + np.exp(-(HIDDEN[activation](x @ w1 + b1) @ w2 + b2)))
         lo, hi = ranges[..., 0].ravel(), ranges[..., 1].ravel()
         np.testing.assert_allclose(out[p].ravel(), lo + y * (hi - lo), rtol=1e-12, atol=1e-12)
 

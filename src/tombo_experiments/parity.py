@@ -75,6 +75,10 @@ VARIATIONS = (
               "100 Hz, from the convergence study",
               "60.6 Hz: the network once per PhysX step at its default 1/60 s (0.0165 s, the "
               "nearest whole number of the 0.5 ms physics steps)", True, 3),
+    Variation("logistic-hidden", {"network.hidden_activation": "logistic"},
+              "hidden units' activation", "tanh (in [-1, 1], zero at zero)",
+              "logistic: the sigmoid of the outputs in every unit, the classic three-layer "
+              "network's", True, 3),
     Variation("uniform-mutation", {"ga.mutation": "uniform"}, "GA mutation operator",
               "gaussian, sigma 0.3 (a local step)",
               "uniform: a mutated gene drawn afresh from the initial distribution, the classic "
@@ -114,7 +118,8 @@ NOT_VARIED = (
     "the command ranges (0-40 Hz, 0-1.2 rad, +-1.5 rad of twist: the model's ctrlrange, no "
     "config key yet)",
     "the twist law (the upstroke's feathering, 'rowing'; a law in tombo.wings' C source)",
-    "the activations (tanh hidden, logistic outputs; no config key yet)",
+    "the output activation (logistic, mapped linearly onto each command's range: every output "
+    "a valid command)",
     "the GA's mutation sigma (0.3) and tournament size (3)",
 )
 

@@ -11,7 +11,7 @@ population. The seed names the layers but not the activations or scalings; tombo
   optionally through a low-pass filter, ``velocity_filter``), with the altitude
   multiplied by ``altitude_scale`` = 0.1 /m (the 10 m target becomes 1; the seed's other inputs
   are in [-1, 1]);
-- hidden: tanh, with biases;
+- hidden: tanh, with biases (``hidden_activation``; "logistic": the sigmoid of the outputs);
 - steering (beyond the seed, ``steer_gain`` > 0, sets with the way back to a point): the
   horizontal velocity inputs read the velocity minus a commanded one, ``steer_gain`` x the way
   back capped at ``steer_speed``: an outer position loop around a network that learnt to hold
@@ -87,8 +87,14 @@ class NetworkSpec:
     on the down- and upstroke rad, the hind wings' phase lead rad) a zero 18-output network
     sends (issue 18's dragonfly preset); all 0: none, the middle of each range."""
 
+    hidden_activation: str = "tanh"
+    """The seed names no activation: "tanh" (in [-1, 1], zero at zero); "logistic": the
+    sigmoid in [0, 1], every unit as the outputs (the classic three-layer network's reading;
+    issue 18's parity study varies it)."""
+
     CHOICES: ClassVar[dict[str, tuple]] = {"outputs": OUTPUTS,
-                                           "observations": tuple(obs_sets.SETS)}
+                                           "observations": tuple(obs_sets.SETS),
+                                           "hidden_activation": ("tanh", "logistic")}
 
     def __post_init__(self):
         object.__setattr__(self, "trim", tuple(float(x) for x in self.trim))
@@ -114,6 +120,9 @@ class NetworkSpec:
                              f"got {self.observations!r}")
         if self.hidden < 1:
             raise ValueError(f"network hidden must be >= 1, got {self.hidden}")
+        if self.hidden_activation not in self.CHOICES["hidden_activation"]:
+            raise ValueError("network hidden_activation must be 'tanh' or 'logistic', got "
+                             f"{self.hidden_activation!r}")
         if not (np.isfinite(self.velocity_filter) and self.velocity_filter >= 0.0):
             raise ValueError(f"network velocity_filter must be >= 0 s, got {self.velocity_filter}")
         for name in ("steer_gain", "steer_speed"):
@@ -158,7 +167,8 @@ STEERABLE = ("airspeed_station", "station", "airspeed_path", "path")
 
 # what must match for a genome to mean the same network under another spec (transfer; the
 # steering may differ: a hover network steered to a point is the point of it)
-SAME = ("hidden", "outputs", "altitude_scale", "trim", "velocity_filter", "dragonfly_trim")
+SAME = ("hidden", "outputs", "altitude_scale", "trim", "velocity_filter", "dragonfly_trim",
+        "hidden_activation")
 
 
 def transfer(genome: np.ndarray, source: NetworkSpec, target: NetworkSpec) -> np.ndarray:
@@ -278,7 +288,8 @@ class MLP:
         x[:, 4] *= self.spec.altitude_scale
         if self.spec.steer_gain > 0.0:
             self.steer(x)
-        h = np.tanh(np.matmul(x[:, None, :], self.w1)[:, 0] + self.b1)
+        a = np.matmul(x[:, None, :], self.w1)[:, 0] + self.b1
+        h = np.tanh(a) if self.spec.hidden_activation == "tanh" else 0.5 + 0.5 * np.tanh(0.5 * a)
         # the logistic sigmoid, written through tanh so that no exp overflows
         z = np.matmul(h[:, None, :], self.w2)[:, 0] + self.b2
         if any(self.spec.trim) or any(self.spec.dragonfly_trim):
