@@ -144,7 +144,8 @@ def _fixture(tmp_path, n=10, m=3) -> parity.ParityResults:
         baseline, {v.key: flights(m, 10, 110) for v in parity.VARIATIONS},
         {label: flights(n, 1, 120) for label in parity.winds()},
         {f"paper-12-seed{s}": 113000.0 + 17 * s for s in range(n)}, 120.0, 120, 600.0,
-        {label: flights(5, 1, 120) for label in parity.winds()})
+        {label: flights(5, 1, 120) for label in parity.winds()},
+        {**{f"paper-12-seed{s}": 240.0 + 10 * s for s in range(n)}, "parity-cd2-seed0": 500.0})
 
 
 def _tables_whole(lines):
@@ -186,6 +187,8 @@ def test_sections_carry_every_number_of_the_fixture(tmp_path):
     for choice in parity.NOT_VARIED:
         assert choice in text
     assert "figures/parity_airtime.png" in text
+    assert ("`paper-12` median 285 s [240 - 330] over 10 runs; the variations and wind "
+            "trainings median 500 s [500 - 500] over 1 runs; 0.9 h of training in all.") in text
     assert not re.search(r"\{[a-z_]+[:}]", text)  # no template left unformatted
     _tables_whole(text.split("\n"))
     verdict = parity_text.verdict_3(r)

@@ -196,6 +196,7 @@ class ParityResults:
     wall_s: float = 0.0
     # WindTraining.wind -> [(seed, Flight)]: trained in that wind, tested in it
     wind_trained: dict = dataclasses.field(default_factory=dict)
+    walls: dict = dataclasses.field(default_factory=dict)  # run name -> training wall [s]
 
     def airtimes(self, pairs) -> np.ndarray:
         return np.array([f.airtime_s for _, f in pairs], float)
@@ -214,11 +215,13 @@ def run(rep, baseline_seeds: int = BASELINE_SEEDS,
     trained = train_all(rep, items)
     baseline, variations = [], {v.key: [] for v in VARIATIONS}
     wind_trained = {w.wind: [] for w in WIND_TRAININGS}
-    fitness = {}
+    fitness, walls = {}, {}
     tests = winds()
     for name, seed, _, v in items:
         run_dir = trained[name]
-        fitness[name] = float(tombo_runs.read_metrics(run_dir)["best"][-1])
+        metrics = tombo_runs.read_metrics(run_dir)
+        fitness[name] = float(metrics["best"][-1])
+        walls[name] = float(metrics["wall_s"][-1])  # the run's wall time at its last generation
         if isinstance(v, WindTraining):
             wind_trained[v.wind].append((seed, cached_test(
                 rep, run_dir / "best.npz", f"parity-{name}", seed, wind=tests[v.wind])))
@@ -233,7 +236,7 @@ def run(rep, baseline_seeds: int = BASELINE_SEEDS,
                        for seed in range(baseline_seeds)]
     return ParityResults(baseline, variations, wind, fitness, rep.budget.test_seconds,
                          rep.config("paper-12", 0, "g120")["generations"],
-                         wind_trained={k: v for k, v in wind_trained.items() if v})
+                         wind_trained={k: v for k, v in wind_trained.items() if v}, walls=walls)
 
 
 def summary(r: ParityResults) -> dict:
@@ -246,7 +249,7 @@ def summary(r: ParityResults) -> dict:
             "variations": {k: rows(v) for k, v in r.variations.items()},
             "wind": {k: rows(v) for k, v in r.wind.items()},
             "wind_trained": {k: rows(v) for k, v in r.wind_trained.items()},
-            "best_fitness": r.fitness, "test_seconds": r.test_seconds,
+            "best_fitness": r.fitness, "training_wall_s": r.walls, "test_seconds": r.test_seconds,
             "generations": r.generations}
 
 

@@ -144,7 +144,22 @@ def section_3b(r: ParityResults, out, figs: dict) -> list[str]:
         lines += [NOT_VARIED_TEXT.format(rest="; ".join(skipped)), ""]
     if "parity_airtime" in figs:
         lines += [f"![airtime]({rel(figs['parity_airtime'], out)})", ""]
+    if r.walls:
+        lines += [walls_text(r), ""]
     return lines
+
+
+def walls_text(r: ParityResults) -> str:
+    """The training walls of the runs, by group (metrics.csv's wall_s at the last generation)."""
+    base = [r.walls[n] for n in r.walls if n.startswith("paper-12-seed")]
+    rest = [r.walls[n] for n in r.walls if not n.startswith("paper-12-seed")]
+    text = (f"Training wall time per {r.generations}-generation run (metrics.csv's `wall_s`): "
+            f"`paper-12` median {np.median(base):.0f} s [{min(base):.0f} - {max(base):.0f}] "
+            f"over {len(base)} runs")
+    if rest:
+        text += (f"; the variations and wind trainings median {np.median(rest):.0f} s "
+                 f"[{min(rest):.0f} - {max(rest):.0f}] over {len(rest)} runs")
+    return text + f"; {sum(r.walls.values()) / 3600:.1f} h of training in all."
 
 
 def _kept(r: ParityResults, ran, base) -> str:
