@@ -173,14 +173,14 @@ def test_sections_carry_every_number_of_the_fixture(tmp_path):
     for v in parity.VARIATIONS:
         a = r.airtimes(r.variations[v.key])
         assert ", ".join(f"{x:.1f}" for x in a) in text and v.reading in text
-        assert f"| {parity.rank_sum_p(a, base):.2f} |" in text
+        assert f"| {parity_text.p_text(parity.rank_sum_p(a, base))} |" in text
     for label, pairs in r.wind.items():
         a = r.airtimes(pairs)
         assert f"{np.median(a):.1f} [{a.min():.1f} - {a.max():.1f}]" in text and label in text
         trained = r.airtimes(r.wind_trained[label])
         assert ", ".join(f"{s}: {f.airtime_s:.1f}" for s, f in r.wind_trained[label]) in text
         assert (f"median {np.median(trained):.1f} s against {np.median(a):.1f} s, rank-sum p = "
-                f"{parity.rank_sum_p(trained, a):.2f}") in text
+                f"{parity_text.p_text(parity.rank_sum_p(trained, a))}") in text
     assert text.count(parity_text.SEED_WIND) == 1  # on the row trained in the steady wind
     row = next(line for line in text.split("\n") if parity_text.SEED_WIND in line)
     assert row.startswith("| steady (2 m/s along x) | steady (2 m/s along x) |")
@@ -188,11 +188,75 @@ def test_sections_carry_every_number_of_the_fixture(tmp_path):
         assert choice in text
     assert "figures/parity_airtime.png" in text
     assert ("`paper-12` median 285 s [240 - 330] over 10 runs; the variations and wind "
-            "trainings median 500 s [500 - 500] over 1 runs; 0.9 h of training in all.") in text
+            "trainings median 500 s [500 - 500] over 1 run; 0.9 h of training in all.") in text
     assert not re.search(r"\{[a-z_]+[:}]", text)  # no template left unformatted
     _tables_whole(text.split("\n"))
     verdict = parity_text.verdict_3(r)
     assert f"{k} of 10" in verdict and verdict.startswith("misses" if 2 * k < 10 else "matches")
+
+
+def test_p_text_keeps_small_p_values_readable():
+    assert parity_text.p_text(0.0312) == "0.031" and parity_text.p_text(1.0) == "1.00"
+    assert parity_text.p_text(0.0496) == "0.0496"  # below 0.05: never printed as 0.05
+    assert parity_text.p_text(2 / math.comb(15, 5)) == "0.00067"  # 5 seeds against 10
+
+
+def test_section_5b_without_wind_trainings_quotes_the_seed_on_the_still_trained_row(tmp_path):
+    r = _fixture(tmp_path)
+    r.wind_trained = {}
+    lines = parity_text.section_5b(r, tmp_path, {})
+    text = "\n".join(lines)
+    row = next(line for line in lines if parity_text.SEED_WIND in line)
+    assert row.startswith("| steady (2 m/s along x) | still air (section 3b) |")
+    assert text.count(parity_text.SEED_WIND) == 1 and "trained for" not in text
+    assert "Not trained in this run: steady, steady + turbulence wind" in text
+
+
+class _StudyRep(_Rep):
+    """A Reproduction for ``parity.run``: trained runs are folders with a metrics.csv, and each
+    test records its controller's run and its wind."""
+
+    quick = False
+
+    def __init__(self, out: Path):
+        super().__init__(out)
+        self.tests = {}
+
+    def config(self, preset, seed, role, **overrides):
+        return {"generations": 120, "overrides": overrides}
+
+    def trained(self, name, config):
+        run = self.out / "runs" / name
+        run.mkdir(parents=True, exist_ok=True)
+        (run / "best.npz").write_bytes(name.encode())
+        (run / "metrics.csv").write_text("generation,best,mean,std,best_airtime_s,"
+                                         "mean_airtime_s,failed,wall_s\n1,7.5,1,1,1,1,0,250\n")
+        return run
+
+    def test(self, controller, name, seed, wind=None):
+        self.tests[name] = (Path(controller).parent.name, wind)
+        return super().test(controller, name, seed, wind)
+
+
+def test_run_flies_each_wind_training_in_its_own_wind_and_the_variations_in_still_air(tmp_path):
+    rep = _StudyRep(tmp_path)
+    r = parity.run(rep, baseline_seeds=2, variation_seeds=2)
+    tests = parity.winds()
+    for w in parity.WIND_TRAININGS:
+        for seed in range(2):
+            assert rep.tests[f"parity-parity-{w.key}-seed{seed}"] == (
+                f"parity-{w.key}-seed{seed}", tests[w.wind])
+        assert [s for s, _ in r.wind_trained[w.wind]] == [0, 1]
+    for v in parity.VARIATIONS:
+        assert rep.tests[f"parity-parity-{v.key}-seed1"] == (f"parity-{v.key}-seed1", None)
+        assert [s for s, _ in r.variations[v.key]] == [0, 1]
+    assert set(r.variations) == {v.key for v in parity.VARIATIONS}  # no wind among them
+    for label, w in tests.items():  # the still-air controllers in both winds
+        assert [s for s, _ in r.wind[label]] == [0, 1]
+        slug = "".join(c if c.isalnum() else "-" for c in label)
+        assert rep.tests[f"parity-wind-{slug}-seed1"] == ("paper-12-seed1", w)
+    assert r.walls["paper-12-seed0"] == 250.0 and r.fitness["parity-cd2-seed1"] == 7.5
+    assert len(rep.tests) == len(parity.plan(2, 2)) + 2 * len(tests)
 
 
 def test_splice_puts_3b_after_section_3_and_5b_after_section_5(tmp_path):

@@ -64,8 +64,9 @@ class Variation:
 
 
 # The seed's open choices (SUMMARY.md, "Not given by the paper"), each varied alone, in the order
-# they train: C_D first (every force of Eq. 1 scales with it: the likeliest to move the airtime),
-# over enough seeds for a rank-sum test to show a large shift; the others as the budget allows.
+# they train (after the steady wind, ``STUDIES``): C_D first (every force of Eq. 1 scales with
+# it: the likeliest to move the airtime), over enough seeds for a rank-sum test to show a large
+# shift; the others as the budget allows.
 VARIATIONS = (
     Variation("cd2", {"air.cd": 2.0}, "drag coefficient C_D (Eq. 1 names it, gives no value)",
               "1.2: a square flat plate broadside to the flow (1.17-1.28)",
@@ -77,7 +78,7 @@ VARIATIONS = (
               "nearest whole number of the 0.5 ms physics steps)", True, 3),
     Variation("logistic-hidden", {"network.hidden_activation": "logistic"},
               "hidden units' activation", "tanh (in [-1, 1], zero at zero)",
-              "logistic: the sigmoid of the outputs in every unit, the classic three-layer "
+              "logistic: the outputs' sigmoid in every unit, the classic three-layer "
               "network's", True, 3),
     Variation("uniform-mutation", {"ga.mutation": "uniform"}, "GA mutation operator",
               "gaussian, sigma 0.3 (a local step)",
@@ -210,7 +211,7 @@ def run(rep, baseline_seeds: int = BASELINE_SEEDS,
     if rep.quick:
         baseline_seeds, variation_seeds = 2, 1
     items = plan(baseline_seeds, variation_seeds)
-    if upto is not None:  # the first ``upto`` variation runs only (a budget cut short)
+    if upto is not None:  # the first ``upto`` study runs only (STUDIES order; a budget cut short)
         items = items[:baseline_seeds + upto]
     trained = train_all(rep, items)
     baseline, variations = [], {v.key: [] for v in VARIATIONS}

@@ -45,14 +45,19 @@ NOT_VARIED_TEXT = ("Not varied in this run (each would need its own trainings): 
 INTRO_5B = ("Seed §6 implements wind as \"model velocity + wind speed\": each drag point's air "
             "velocity is its velocity less a steady wind, and nothing else; section 5 adds "
             "moderate Dryden turbulence, which the seed never names (its intensity is that of a "
-            "15 m/s wind). Here `paper-12` is trained for {g} generations in a steady {speed:g} "
-            "m/s wind along x with no turbulence and flies the seed's test in it, as the seed's "
-            "experiment 5 was written, and, as a variant, trained and tested with the wind's own "
-            "turbulence (`--turbulence wind`: MIL-F-8785C's low-altitude intensities for the "
-            "steady wind's speed). Beside them the {n} controllers of section 3b (trained in "
-            "still air) fly the same two tests.")
+            "15 m/s wind). {trained}The {n} controllers of section 3b (trained in still air) fly "
+            "the seed's test in a steady {speed:g} m/s wind along x with no turbulence and, as a "
+            "variant, with the wind's own turbulence (`--turbulence wind`: MIL-F-8785C's "
+            "low-altitude intensities for the steady wind's speed).")
+TRAINED_5B = {  # WindTraining.wind -> what the intro says of its training
+    "steady": "`paper-12` trained for {g} generations in the steady wind flies the seed's test in "
+              "it, as the seed's experiment 5 was written ({m} training seeds). ",
+    "steady + turbulence wind": "As a variant, `paper-12` trained for {g} generations in the "
+                                "steady wind with its own turbulence flies the test in that wind "
+                                "({m} training seeds). ",
+}
 TRAINED_VS_STILL = ("Trained in the wind against trained in still air, in the same test ({label}): "
-                    "median {a:.1f} s against {b:.1f} s, rank-sum p = {p:.2f}: {verdict}.")
+                    "median {a:.1f} s against {b:.1f} s, rank-sum p = {p}: {verdict}.")
 SEED_WIND = ("\"we implemented wind as model velocity + wind speed, but the simulation exploded "
              "numerically and the experiment failed\" (§6)")
 
@@ -89,9 +94,19 @@ def _where(airtimes, paper: float) -> str:
     return f"; {np.mean(a < paper):.0%} of the seeds fell sooner"
 
 
+def p_text(p: float) -> str:
+    """A p-value: two decimals, or below 0.1 two significant digits (0.00067, not 0.00), three
+    where two would put it on the other side of SIGNIFICANCE (0.0496, not 0.05)."""
+    if p >= 0.1:
+        return f"{p:.2f}"
+    text = f"{p:.2g}"
+    return text if (float(text) < SIGNIFICANCE) == (p < SIGNIFICANCE) else f"{p:.3g}"
+
+
 def _moves(p: float, median: float, base: float, m: int, n: int) -> str:
     if p >= SIGNIFICANCE:
-        return f"no shift shown (with {m} seed(s) p >= {2 / math.comb(n + m, m):.3f})"
+        return (f"no shift shown (with {m} seed{'s' if m != 1 else ''} the smallest p is "
+                f"{p_text(2 / math.comb(n + m, m))})")
     return "moves it: " + ("longer" if median > base else "shorter")
 
 
@@ -130,7 +145,7 @@ def section_3b(r: ParityResults, out, figs: dict) -> list[str]:
             hits, m = reach(PAPER_AIRTIME_S, a)
             lines.append(f"| {v.choice} | {v.default} | {v.reading} | `{v.label}` | {per_seed} | "
                          f"{np.median(a):.1f} (`paper-12`, the same seeds: {same:.1f}) | "
-                         f"{p:.2f} | {_moves(p, np.median(a), median, m, n)} | {hits} of {m} |")
+                         f"{p_text(p)} | {_moves(p, np.median(a), median, m, n)} | {hits} of {m} |")
         longest, by = max(((f.airtime_s, i) for i, v in enumerate(ran)
                            for _, f in r.variations[v.key]))
         lines += ["", f"Longest test flight of any reading: {longest:.1f} s"
@@ -158,7 +173,8 @@ def walls_text(r: ParityResults) -> str:
             f"over {len(base)} runs")
     if rest:
         text += (f"; the variations and wind trainings median {np.median(rest):.0f} s "
-                 f"[{min(rest):.0f} - {max(rest):.0f}] over {len(rest)} runs")
+                 f"[{min(rest):.0f} - {max(rest):.0f}] over {len(rest)} "
+                 f"run{'s' if len(rest) != 1 else ''}")
     return text + f"; {sum(r.walls.values()) / 3600:.1f} h of training in all."
 
 
@@ -179,16 +195,20 @@ def _kept(r: ParityResults, ran, base) -> str:
 def section_5b(r: ParityResults, out, figs: dict) -> list[str]:
     still = r.baseline
     along = f"{WIND[0]:g} m/s along x"
+    seed_wind = WIND_TRAININGS[0].wind  # the seed's experiment 5: its quote's row
     rows = [("still air", "still air (section 3b)", still, "-")]
     for label, pairs in r.wind.items():
-        rows.append((f"{label} ({along})", "still air (section 3b)", pairs, "-"))
-        if r.wind_trained.get(label):
-            quote = SEED_WIND if label == WIND_TRAININGS[0].wind else "-"
-            rows.append((f"{label} ({along})", f"{label} ({along})", r.wind_trained[label],
-                         quote))
+        trained = r.wind_trained.get(label)
+        rows.append((f"{label} ({along})", "still air (section 3b)", pairs,
+                     SEED_WIND if label == seed_wind and not trained else "-"))
+        if trained:
+            rows.append((f"{label} ({along})", f"{label} ({along})", trained,
+                         SEED_WIND if label == seed_wind else "-"))
     g = r.generations
+    intro = "".join(TRAINED_5B[w.wind].format(g=g, m=len(r.wind_trained[w.wind]))
+                    for w in WIND_TRAININGS if r.wind_trained.get(w.wind))
     lines = [f"## 5b. {TITLE_5B}", "",
-             INTRO_5B.format(g=g, n=len(still), speed=float(np.linalg.norm(WIND))), "",
+             INTRO_5B.format(trained=intro, n=len(still), speed=float(np.linalg.norm(WIND))), "",
              "| test wind | trained in | airtime [s]: median [min - max] | flew the whole test "
              "| altitude RMS error while airborne [m] | failed simulations | airtime per "
              "training seed [s] | seed (paper) | verdict |",
@@ -207,12 +227,10 @@ def section_5b(r: ParityResults, out, figs: dict) -> list[str]:
     for label, pairs in r.wind_trained.items():
         a, b = r.airtimes(pairs), r.airtimes(r.wind[label])
         p = rank_sum_p(a, b)
-        verdict = (f"no shift shown (with {len(a)} seed(s) p >= "
-                   f"{2 / math.comb(len(a) + len(b), len(a)):.3f})" if p >= SIGNIFICANCE else
-                   "training in the wind flies " + ("longer" if np.median(a) > np.median(b)
-                                                    else "shorter"))
-        lines += [TRAINED_VS_STILL.format(label=label, a=np.median(a), b=np.median(b), p=p,
-                                          verdict=verdict), ""]
+        verdict = _moves(p, np.median(a), np.median(b), len(a), len(b)).replace(
+            "moves it", "training in the wind moves it")
+        lines += [TRAINED_VS_STILL.format(label=label, a=np.median(a), b=np.median(b),
+                                          p=p_text(p), verdict=verdict), ""]
     untrained = [w.wind for w in WIND_TRAININGS if not r.wind_trained.get(w.wind)]
     if untrained:
         lines += [f"Not trained in this run: {', '.join(untrained)} (flown by the still-air "

@@ -22,7 +22,8 @@ def main(argv=None) -> int:
     p.add_argument("--threads", type=int, default=0)
     p.add_argument("--baseline-seeds", type=int, default=BASELINE_SEEDS)
     p.add_argument("--upto", type=int, default=None,
-                   help="the first UPTO variation runs of the plan only")
+                   help="the first UPTO study runs of the plan only (parity.STUDIES: the steady "
+                   "wind, the variations, the turbulent wind)")
     p.add_argument("--test", action="store_true",
                    help="then fly (and cache) every test of these runs")
     args = p.parse_args(argv)

@@ -11,7 +11,7 @@ population. The seed names the layers but not the activations or scalings; tombo
   optionally through a low-pass filter, ``velocity_filter``), with the altitude
   multiplied by ``altitude_scale`` = 0.1 /m (the 10 m target becomes 1; the seed's other inputs
   are in [-1, 1]);
-- hidden: tanh, with biases (``hidden_activation``; "logistic": the sigmoid of the outputs);
+- hidden: tanh, with biases (``hidden_activation``; "logistic": the outputs' sigmoid);
 - steering (beyond the seed, ``steer_gain`` > 0, sets with the way back to a point): the
   horizontal velocity inputs read the velocity minus a commanded one, ``steer_gain`` x the way
   back capped at ``steer_speed``: an outer position loop around a network that learnt to hold
@@ -35,9 +35,9 @@ command's range (``wings.command_ranges``, documented in ``tombo.wings``: 0-40 H
 +-0.5 rad, 0-1.4 rad twice, +-pi). The seed's ``trim`` does not apply to them.
 
 Genome layout (a flat float64 vector of ``NetworkSpec.size`` genes, row-major):
-``[W1 (I x 24), b1 (24), W2 (24 x K), b2 (K)]``, with ``hidden = tanh(x @ W1 + b1)`` and
-``y = sigmoid(hidden @ W2 + b2)``; with the seed's I = 9 inputs, K = 12 gives 540 genes, K = 6
-gives 390.
+``[W1 (I x 24), b1 (24), W2 (24 x K), b2 (K)]``, with ``hidden = tanh(x @ W1 + b1)`` (or the
+sigmoid, ``hidden_activation``) and ``y = sigmoid(hidden @ W2 + b2)``; with the seed's I = 9
+inputs, K = 12 gives 540 genes, K = 6 gives 390.
 """
 
 from __future__ import annotations
