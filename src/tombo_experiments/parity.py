@@ -71,7 +71,7 @@ VARIATIONS = (
     Variation("cd2", {"air.cd": 2.0}, "drag coefficient C_D (Eq. 1 names it, gives no value)",
               "1.2: a square flat plate broadside to the flow (1.17-1.28)",
               "2.0: a flat plate broadside in two-dimensional flow (1.98), the long-wing limit",
-              False, 5),  # the seed's boxes are short plates (the wings' aspect ratio ~3.4)
+              False, 3),  # the seed's boxes are short plates (the wings' aspect ratio ~3.4)
     Variation("control60", {"episode.control_dt": 0.0165}, "control rate",
               "100 Hz, from the convergence study",
               "60.6 Hz: the network once per PhysX step at its default 1/60 s (0.0165 s, the "
@@ -105,14 +105,15 @@ class WindTraining:
 
 
 WIND_TRAININGS = (
-    WindTraining("steady-wind", "steady", {"wind.steady": list(WIND)}, 5),  # the seed's §6
+    WindTraining("steady-wind", "steady", {"wind.steady": list(WIND)}, 3),  # the seed's §6
     WindTraining("turbulent-wind", "steady + turbulence wind",
                  {"wind.steady": list(WIND), "wind.turbulence": "wind"}, 3),
 )
 
 # The order the studies train in after the baseline: the seed's wind first (the issue names it),
-# then the open choices, C_D first (every force of Eq. 1 scales with it), the wind's variant last.
-STUDIES = (WIND_TRAININGS[0], *VARIATIONS, WIND_TRAININGS[1])
+# then the open choices, C_D first (every force of Eq. 1 scales with it), the wind's turbulent
+# variant before the two GA operators that the uniform mutation's test already samples.
+STUDIES = (WIND_TRAININGS[0], *VARIATIONS[:4], WIND_TRAININGS[1], *VARIATIONS[4:])
 
 # The open choices this plan does not vary (named in the report), each with what it would take.
 NOT_VARIED = (
