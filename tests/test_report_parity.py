@@ -243,13 +243,16 @@ def test_run_flies_each_wind_training_in_its_own_wind_and_the_variations_in_stil
     r = parity.run(rep, baseline_seeds=2, variation_seeds=2)
     tests = parity.winds()
     for w in parity.WIND_TRAININGS:
-        for seed in range(2):
+        for seed in range(min(w.seeds, 2)):
             assert rep.tests[f"parity-parity-{w.key}-seed{seed}"] == (
                 f"parity-{w.key}-seed{seed}", tests[w.wind])
-        assert [s for s, _ in r.wind_trained[w.wind]] == [0, 1]
+        assert [s for s, _ in r.wind_trained.get(w.wind, [])] == list(range(min(w.seeds, 2)))
+    assert parity.WIND_TRAININGS[0].wind in r.wind_trained  # the seed's steady wind is planned
     for v in parity.VARIATIONS:
-        assert rep.tests[f"parity-parity-{v.key}-seed1"] == (f"parity-{v.key}-seed1", None)
-        assert [s for s, _ in r.variations[v.key]] == [0, 1]
+        for seed in range(min(v.seeds, 2)):
+            assert rep.tests[f"parity-parity-{v.key}-seed{seed}"] == (
+                f"parity-{v.key}-seed{seed}", None)
+        assert [s for s, _ in r.variations[v.key]] == list(range(min(v.seeds, 2)))
     assert set(r.variations) == {v.key for v in parity.VARIATIONS}  # no wind among them
     for label, w in tests.items():  # the still-air controllers in both winds
         assert [s for s, _ in r.wind[label]] == [0, 1]
