@@ -87,7 +87,7 @@ VARIATIONS = (
     Variation("roulette", {"ga.selection": "roulette"}, "GA parent selection",
               "tournament of 3 (depends on the fitness's order only)",
               "roulette: fitness-proportional (less the worst finite fitness), the simple GA's "
-              "selection", True, 0),
+              "selection", True, 3),
     Variation("elites1", {"ga.elites": 1}, "number of elites (\"elitist\")",
               "2 of 50: the best and the runner-up",
               "1: the best alone, the least that \"elitist\" needs", True, 0),
