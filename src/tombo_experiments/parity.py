@@ -112,8 +112,10 @@ WIND_TRAININGS = (
 
 # The order the studies train in after the baseline: the seed's wind first (the issue names it),
 # then the open choices, C_D first (every force of Eq. 1 scales with it), the wind's turbulent
-# variant before the two GA operators that the uniform mutation's test already samples.
-STUDIES = (WIND_TRAININGS[0], *VARIATIONS[:4], WIND_TRAININGS[1], *VARIATIONS[4:])
+# variant before the GA's selection and elites (the plan's last, cut first when time runs out).
+_LAST = ("roulette", "elites1")
+STUDIES = (WIND_TRAININGS[0], *(v for v in VARIATIONS if v.key not in _LAST), WIND_TRAININGS[1],
+           *(v for v in VARIATIONS if v.key in _LAST))
 
 # The open choices this plan does not vary (named in the report), each with what it would take.
 NOT_VARIED = (

@@ -16,6 +16,7 @@ from tombo_experiments.parity import (
     WIND,
     WIND_TRAININGS,
     ParityResults,
+    baseline_name,
     rank_sum_p,
     reach,
     upper_bound,
@@ -103,11 +104,11 @@ def p_text(p: float) -> str:
     return text if (float(text) < SIGNIFICANCE) == (p < SIGNIFICANCE) else f"{p:.3g}"
 
 
-def _moves(p: float, median: float, base: float, m: int, n: int) -> str:
+def _moves(p: float, median: float, base: float, m: int, n: int, what: str = "moves it") -> str:
     if p >= SIGNIFICANCE:
         return (f"no shift shown (with {m} seed{'s' if m != 1 else ''} the smallest p is "
                 f"{p_text(2 / math.comb(n + m, m))})")
-    return "moves it: " + ("longer" if median > base else "shorter")
+    return f"{what}: " + ("longer" if median > base else "shorter")
 
 
 def section_3b(r: ParityResults, out, figs: dict) -> list[str]:
@@ -120,7 +121,7 @@ def section_3b(r: ParityResults, out, figs: dict) -> list[str]:
              "while airborne [m] | mean body up . world up | yaw rate while airborne [rad/s] |",
              "| --- | --- | --- | --- | --- | --- |"]
     for seed, f in r.baseline:
-        lines.append(f"| {seed} | {r.fitness[f'paper-12-seed{seed}']:,.2f} | {f.airtime_s:.2f} "
+        lines.append(f"| {seed} | {r.fitness[baseline_name(seed)]:,.2f} | {f.airtime_s:.2f} "
                      f"| {f.altitude_rmse_m:.2f} | {f.mean_up_dot:.2f} | {f.yaw_rate:.2f} |")
     q1, median, q3 = np.percentile(base, [25, 50, 75])
     lines += ["", DISTRIBUTION.format(n=n, median=median, q1=q1, q3=q3, lo=base.min(),
@@ -166,8 +167,9 @@ def section_3b(r: ParityResults, out, figs: dict) -> list[str]:
 
 def walls_text(r: ParityResults) -> str:
     """The training walls of the runs, by group (metrics.csv's wall_s at the last generation)."""
-    base = [r.walls[n] for n in r.walls if n.startswith("paper-12-seed")]
-    rest = [r.walls[n] for n in r.walls if not n.startswith("paper-12-seed")]
+    baseline = {baseline_name(seed) for seed, _ in r.baseline}
+    base = [w for name, w in r.walls.items() if name in baseline]
+    rest = [w for name, w in r.walls.items() if name not in baseline]
     text = (f"Training wall time per {r.generations}-generation run (metrics.csv's `wall_s`): "
             f"`paper-12` median {np.median(base):.0f} s [{min(base):.0f} - {max(base):.0f}] "
             f"over {len(base)} runs")
@@ -227,8 +229,8 @@ def section_5b(r: ParityResults, out, figs: dict) -> list[str]:
     for label, pairs in r.wind_trained.items():
         a, b = r.airtimes(pairs), r.airtimes(r.wind[label])
         p = rank_sum_p(a, b)
-        verdict = _moves(p, np.median(a), np.median(b), len(a), len(b)).replace(
-            "moves it", "training in the wind moves it")
+        verdict = _moves(p, np.median(a), np.median(b), len(a), len(b),
+                         what="training in the wind moves it")
         lines += [TRAINED_VS_STILL.format(label=label, a=np.median(a), b=np.median(b),
                                           p=p_text(p), verdict=verdict), ""]
     untrained = [w.wind for w in WIND_TRAININGS if not r.wind_trained.get(w.wind)]
