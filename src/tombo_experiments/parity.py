@@ -90,7 +90,15 @@ VARIATIONS = (
               "selection", True, 3),
     Variation("elites1", {"ga.elites": 1}, "number of elites (\"elitist\")",
               "2 of 50: the best and the runner-up",
-              "1: the best alone, the least that \"elitist\" needs", True, 0),
+              "1: the best alone, the least that \"elitist\" needs", True, 3),
+    Variation("tournament2", {"ga.tournament_size": 2}, "GA tournament size",
+              "3 (moderate pressure: the best is a parent ~3x as often as the average)",
+              "2: the binary tournament, the commonest (Goldberg & Deb 1991), gentler pressure",
+              True, 3),
+    Variation("sigma01", {"ga.mutation_sigma": 0.1}, "GA mutation step (gaussian sigma)",
+              "0.3: a third of a weight's initial spread, N(0, 1)",
+              "0.1: a finer step (a tenth of that spread), the mutation's other local reading",
+              True, 3),
 )
 
 
@@ -112,8 +120,8 @@ WIND_TRAININGS = (
 
 # The order the studies train in after the baseline: the seed's wind first (the issue names it),
 # then the open choices, C_D first (every force of Eq. 1 scales with it), the wind's turbulent
-# variant before the GA's selection and elites (the plan's last, cut first when time runs out).
-_LAST = ("roulette", "elites1")
+# variant before the GA's operators (the plan's last, cut first when time runs out).
+_LAST = ("roulette", "elites1", "tournament2", "sigma01")
 STUDIES = (WIND_TRAININGS[0], *(v for v in VARIATIONS if v.key not in _LAST), WIND_TRAININGS[1],
            *(v for v in VARIATIONS if v.key in _LAST))
 
@@ -124,7 +132,6 @@ NOT_VARIED = (
     "the twist law (the upstroke's feathering, 'rowing'; a law in tombo.wings' C source)",
     "the output activation (logistic, mapped linearly onto each command's range: every output "
     "a valid command)",
-    "the GA's mutation sigma (0.3) and tournament size (3)",
 )
 
 
