@@ -21,15 +21,19 @@ def test_genome_sizes_are_the_seeds_layers():
         NetworkSpec(outputs=8)
     with pytest.raises(ValueError, match="hidden_activation must be 'tanh' or 'logistic'"):
         NetworkSpec(hidden_activation="relu")
+    with pytest.raises(ValueError, match="output_activation must be 'logistic' or 'clipped'"):
+        NetworkSpec(output_activation="tanh")
 
 
 HIDDEN = {"tanh": np.tanh, "logistic": lambda a: 1 / (1 + np.exp(-a))}
+OUTPUT = {"logistic": HIDDEN["logistic"], "clipped": lambda a: min(max(0.5 + a / 4, 0.0), 1.0)}
 
 
-@pytest.mark.parametrize("activation", HIDDEN)
-def test_network_against_a_plain_loop(ranges, activation):
+@pytest.mark.parametrize("activation,output", [("tanh", "logistic"), ("logistic", "logistic"),
+                                               ("tanh", "clipped")])
+def test_network_against_a_plain_loop(ranges, activation, output):
     rng = np.random.default_rng(0)
-    spec = NetworkSpec(outputs=12, hidden_activation=activation)
+    spec = NetworkSpec(outputs=12, hidden_activation=activation, output_activation=output)
     genomes = rng.normal(size=(5, spec.size))
     obs = rng.uniform(-1, 1, (5, 9))
     obs[:, 4] = rng.uniform(0, 20, 5)
@@ -42,7 +46,7 @@ def test_network_against_a_plain_loop(ranges, activation):
         b2 = g[528:]
         x = obs[p].copy()
         x[4] /= 10.0  # altitude scaled: the 10 m target becomes 1
-        y = 1 / (1 + np.exp(-(HIDDEN[activation](x @ w1 + b1) @ w2 + b2)))
+        y = np.array([OUTPUT[output](z) for z in HIDDEN[activation](x @ w1 + b1) @ w2 + b2])
         lo, hi = ranges[..., 0].ravel(), ranges[..., 1].ravel()
         np.testing.assert_allclose(out[p].ravel(), lo + y * (hi - lo), rtol=1e-12, atol=1e-12)
 
@@ -109,3 +113,12 @@ def test_steering_commands_a_capped_velocity_towards_the_point(ranges):
         NetworkSpec(observations="airspeed", steer_gain=0.6)
     with pytest.raises(ValueError, match="steer_speed must be >= 0"):
         NetworkSpec(observations="station", steer_gain=0.6, steer_speed=-1.0)
+
+
+@pytest.mark.parametrize("output", ["logistic", "clipped"])
+def test_a_zero_network_with_a_trim_commands_the_trim(ranges, output):
+    trim = (30.0, 0.9, 1.2)
+    for outputs in (12, 6):
+        spec = NetworkSpec(outputs=outputs, trim=trim, output_activation=output)
+        out = MLP.from_genomes(np.zeros((1, spec.size)), spec, ranges)(np.zeros((1, 9)))[0]
+        np.testing.assert_allclose(out, np.tile(trim, (4, 1)), rtol=1e-12)

@@ -139,28 +139,38 @@ def test_frequency_changes_keep_the_phase_and_the_flap_target_continuous(model):
     assert jumps.max() <= amplitude * 2 * np.pi * f_top * dt + 1e-12
 
 
-def test_amplitude_and_twist_changes_are_followed_exactly_in_flight(model):
-    # the filtered A and tau have a continuous velocity that the servo feeds forward: random
-    # amplitude and twist commands every 10 ms, at a fixed frequency, are tracked to round-off
+def _tracking_error(model, seed, changes, twist_target):
+    """Random amplitude and twist commands every 10 ms at 35 Hz, in flight: the largest gap
+    between the hinges and their targets (the flap A sin phi; the twist ``twist_target(state)``
+    from the filtered commands), and the final altitude."""
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, 0)
     r = wings.command_ranges(model)
-    rng = np.random.default_rng(4)
+    rng = np.random.default_rng(seed)
     flap = np.array([model.joint(f"{w}_flap").qposadr[0] for w in WINGS])
     twist = np.array([model.joint(f"{w}_twist").qposadr[0] for w in WINGS])
     worst = 0.0
-    for _ in range(50):
+    for _ in range(changes):
         commands = rng.uniform(r[..., 0], r[..., 1])
         commands[:, 0] = 35.0
         _command(model, data, commands)
         for _ in range(int(round(0.01 / model.opt.timestep))):
             mujoco.mj_step(model, data)
             s = _state(model, data)
-            h = 0.5 * (1 + np.tanh(SHARPNESS * np.cos(s[:, 0])) / np.tanh(SHARPNESS))
             worst = max(worst, np.abs(s[:, 1] * np.sin(s[:, 0]) - data.qpos[flap]).max(),
-                        np.abs(s[:, 2] * h - data.qpos[twist]).max())
+                        np.abs(twist_target(s) - data.qpos[twist]).max())
+    return worst, data.qpos[2]
+
+
+def test_amplitude_and_twist_changes_are_followed_exactly_in_flight(model):
+    # the filtered A and tau have a continuous velocity that the servo feeds forward: random
+    # amplitude and twist commands every 10 ms, at a fixed frequency, are tracked to round-off
+    def rowing(s):
+        return s[:, 2] * 0.5 * (1 + np.tanh(SHARPNESS * np.cos(s[:, 0])) / np.tanh(SHARPNESS))
+
+    worst, altitude = _tracking_error(model, 4, 50, rowing)
     assert worst < 1e-9, worst
-    assert data.qpos[2] != 10.0  # it was flying, not held
+    assert altitude != 10.0  # it was flying, not held
 
 
 def test_flap_direction_is_the_sign_of_the_flap_velocity_and_flips_twice_a_stroke(model):
@@ -228,3 +238,63 @@ def test_constant_controller_shape():
     out = c(np.zeros((5, 9)))
     assert out.shape == (5, 4, 3)
     np.testing.assert_array_equal(out[3, 2], [30.0, 1.0, 1.4])
+
+
+def test_the_held_twist_law_holds_the_command_as_the_twist_angle():
+    # twist_law "held": the twist target is the filtered tau itself, whatever the stroke (the
+    # flap as before); random commands every 10 ms are tracked to round-off in flight
+    model = build_model(ModelConfig(twist_law="held", air=SEED_AIR))
+    worst, _ = _tracking_error(model, 5, 30, lambda s: s[:, 2])
+    assert worst < 1e-9, worst
+
+
+def test_a_held_twist_rows_no_lift(model):
+    # a twist held through the stroke makes the up- and downstroke mirror images in time (as a
+    # flat stroke): no mean vertical force, while the rowing law's feathering lifts the weight
+    held = build_model(ModelConfig(twist_law="held", air=SEED_AIR))
+    top = wings.command_ranges(held)[0, :, 1]
+    fz = _held_stroke(held, np.array([top[0], top[1], TWIST]), strokes=10)
+    w = weight(held)
+    assert abs(fz.mean()) < 0.1 * w, fz.mean() / w
+    assert _held_stroke(model, np.array([top[0], top[1], TWIST]), strokes=2).mean() > 1.5 * w
+
+
+def test_configured_command_ranges_are_the_models_and_clamp_the_commands():
+    m = build_model(ModelConfig(frequency_range=(0.0, 20.0), amplitude_range=(0.0, 1.5708),
+                                twist_range=(-0.5, 0.5)))
+    np.testing.assert_array_equal(wings.command_ranges(m), np.broadcast_to(
+        [[0, 20], [0, 1.5708], [-0.5, 0.5]], (4, 3, 2)))
+    data = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, data, 0)
+    _command(m, data, [40.0, 1.5, 1.4])  # the MJCF's tops: above the configured frequency, twist
+    for _ in range(int(round(0.3 / m.opt.timestep))):
+        before = _state(m, data)[:, 0].copy()
+        mujoco.mj_step(m, data)
+    advance = np.mod(_state(m, data)[:, 0] - before, 2 * np.pi)
+    np.testing.assert_allclose(advance, 2 * np.pi * 20.0 * m.opt.timestep, atol=1e-12)
+    np.testing.assert_allclose(_state(m, data)[:, 1:], [[1.5, 0.5]] * 4, atol=1e-9)
+    # the default leaves the MJCF as written (the seed's presets: the same model)
+    assert build_model().actuator_ctrlrange.tobytes() == \
+        build_model(ModelConfig(frequency_range=(0.0, 0.0))).actuator_ctrlrange.tobytes()
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    ({"frequency_range": (10.0, 5.0)}, "frequency_range must be"),
+    ({"amplitude_range": (-1.0, 1.0)}, "amplitude_range must not go below 0"),
+    ({"flyer": "anax", "twist_law": "held"}, "twist_law is the seed's flyer's"),
+    ({"flyer": "anax", "frequency_range": (0.0, 30.0)}, "frequency_range is the seed's flyer's"),
+    ({"twist_law": "sine"}, "twist_law must be one of rowing, held"),
+])
+def test_bad_command_settings_are_refused(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ModelConfig(**kwargs)
+
+
+def test_the_plugin_refuses_an_unknown_twist_law():
+    from tombo.model import build_spec
+
+    spec = build_spec()
+    plugin = {p.name: p for p in spec.plugins}["wings"]
+    plugin.config = {**plugin.config, "twist": "sine"}
+    with pytest.raises(Exception, match="'twist' must be 'rowing' or 'held'"):
+        mujoco.MjData(spec.compile())

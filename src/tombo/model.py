@@ -32,6 +32,9 @@ FLYERS = tuple(SCENES)
 INTEGRATORS = ("Euler", "implicit", "implicitfast")  # RK4: tombo.wings refuses it
 MUSCLE = ("auto", "on", "off")
 WING_LAWS = ("auto", "off", "dickinson1999", "wang2004")
+TWIST_LAWS = ("rowing", "held")  # tombo.wings' `twist` (the seed's commands)
+COMMAND_RANGE_KEYS = {"frequency_range": "frequency", "amplitude_range": "amplitude",
+                      "twist_range": "twist"}  # config key -> the seed flyer's command
 # the stroke-plane inclination each flyer's MJCF is written with [deg from the body's long axis]
 STROKE_PLANE = {"seed": 90.0, "anax": 52.0}
 # the seed geometry's fields, which the anax flyer (explicit sizes and masses) does not take
@@ -92,6 +95,19 @@ class ModelConfig:
     wing_law: str = "auto"
     """The lift law on the four wing boxes (tombo.air's `wings` keys): "auto" = dickinson1999
     for anax, off for the seed's flyer (its presets unchanged); air.wings, if set, decides."""
+    twist_law: str = "rowing"
+    """How the seed's flyer turns its twist command tau into the twist hinge's target
+    (tombo.wings' ``twist``; the seed says only that the output is "the rotation angle of the
+    wing about the X axis"): "rowing", tau h(phi), the upstroke's feathering angle (flat down,
+    feathered up: a stroke that rows); "held", tau itself, held whatever the stroke (the
+    controller times any feathering)."""
+    frequency_range: tuple[float, float] = (0.0, 0.0)
+    """The seed flyer's flap frequency command range [Hz] (the actuators' ctrlrange, onto which
+    the network's outputs map); [0, 0]: the MJCF's, 0 to 40 Hz (tombo.wings' docs say why)."""
+    amplitude_range: tuple[float, float] = (0.0, 0.0)
+    """The seed flyer's flap amplitude command range [rad]; [0, 0]: the MJCF's, 0 to 1.2."""
+    twist_range: tuple[float, float] = (0.0, 0.0)
+    """The seed flyer's twist command range [rad]; [0, 0]: the MJCF's, -1.5 to 1.5."""
     visuals: bool = True
     """The dragonfly's looks (tombo.visuals) in what is drawn: the MJCF that trajectories carry
     (videos, .glb, pages) and `tombo viewer` show drawn-only geoms over the boxes (no mass, air
@@ -101,7 +117,8 @@ class ModelConfig:
     """The air model (a config's own section, ``[air]``)."""
 
     CHOICES: ClassVar[dict[str, tuple]] = {"flyer": FLYERS, "muscle": MUSCLE,
-                                           "wing_law": WING_LAWS, "integrator": INTEGRATORS}
+                                           "wing_law": WING_LAWS, "integrator": INTEGRATORS,
+                                           "twist_law": TWIST_LAWS}
 
     def __post_init__(self):
         for name in ("scale", "density", "wing_span", "wing_chord", "wing_thickness",
@@ -129,8 +146,23 @@ class ModelConfig:
         if self.muscle_fraction > 1.0:
             raise ValueError(f"model muscle_fraction is a share of the body mass (0-1], got "
                              f"{self.muscle_fraction!r}")
+        for name, command in COMMAND_RANGE_KEYS.items():
+            lo, hi = (float(v) for v in getattr(self, name))
+            if (lo, hi) == (0.0, 0.0):
+                continue
+            if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+                raise ValueError(f"model {name} must be [low, high] with low < high (or [0, 0]: "
+                                 f"the MJCF's), got {[lo, hi]!r}")
+            if command != "twist" and lo < 0:
+                raise ValueError(f"model {name} must not go below 0 (a negative {command} is "
+                                 f"none), got {[lo, hi]!r}")
         if self.flyer != "seed":
             seed = ModelConfig()
+            for name in (*COMMAND_RANGE_KEYS, "twist_law"):
+                if _plain(getattr(self, name)) != _plain(getattr(seed, name)):
+                    raise ValueError(f"model {name} is the seed's flyer's; flyer {self.flyer!r} "
+                                     f"takes dragonfly commands with their own ranges "
+                                     f"(models/{self.flyer}/{self.flyer}.xml): leave {name} unset")
             for name in SEED_GEOMETRY:
                 if getattr(self, name) != getattr(seed, name):
                     raise ValueError(f"model {name} shapes the seed's flyer; flyer "
@@ -152,6 +184,11 @@ class ModelConfig:
         if self.wing_law == "auto":
             return "dickinson1999" if self.flyer == "anax" else "off"
         return self.wing_law
+
+
+def _plain(value):
+    """A config value as compared: a list or tuple of numbers as a tuple of floats."""
+    return tuple(float(v) for v in value) if isinstance(value, list | tuple) else value
 
 
 def _spec(config: ModelConfig) -> mujoco.MjSpec:
@@ -206,6 +243,20 @@ def _place_and_configure(spec: mujoco.MjSpec, root, config: ModelConfig) -> None
     assert plugins["air"].plugin_name == PLUGIN and wings.plugin_name == WINGS_PLUGIN
     _stroke_plane(spec, config)
     _wing_law(spec, config)
+    _commands(spec, config)
+
+
+def _commands(spec: mujoco.MjSpec, config: ModelConfig) -> None:
+    """The seed flyer's command ranges and twist law, where the config sets them (else the
+    MJCF's: the model is left exactly as written)."""
+    for name, command in COMMAND_RANGE_KEYS.items():
+        rng = [float(v) for v in getattr(config, name)]
+        if rng != [0.0, 0.0]:
+            for wing in WINGS:
+                spec.actuator(f"{wing}_{command}").ctrlrange = rng
+    if config.twist_law != "rowing":
+        wings = {p.name: p for p in spec.plugins}["wings"]
+        wings.config = {**wings.config, "twist": config.twist_law}
 
 
 def _stroke_plane(spec: mujoco.MjSpec, config: ModelConfig) -> None:

@@ -16,6 +16,10 @@ amplitude  0 .. 1.2 rad     +-69 deg: wide enough to hover on drag alone (REFERE
 twist      -1.5 .. 1.5 rad  up to ~86 deg of feathering, either way
 =========  ===============  ===============================================================
 
+The config keys ``model.frequency_range``, ``amplitude_range`` and ``twist_range`` set other
+ranges (the ctrlrange then); ``model.twist_law = "held"`` makes tau the twist angle itself,
+held through the stroke (tombo.wings' ``twist``).
+
 Commands are arrays ``(P, 4, 3)``: individuals x wings (``WINGS`` order) x (f, A, tau).
 
 The real dragonfly (``models/anax``, ``ModelConfig(flyer="anax")``) takes the plugin's

@@ -99,6 +99,21 @@ VARIATIONS = (
               "0.3: a third of a weight's initial spread, N(0, 1)",
               "0.1: a finer step (a tenth of that spread), the mutation's other local reading",
               True, 3),
+    Variation("held-twist", {"model.twist_law": "held"}, "the twist law",
+              "rowing: tau the upstroke's feathering angle (flat down, feathered up)",
+              "held: tau the wing's angle about its span axis, held through the stroke (the "
+              "seed's words for the output, read literally; the network times any feathering)",
+              True, 3),
+    Variation("wide-amplitude", {"model.amplitude_range": [0.0, 1.5708]},
+              "the command ranges (the seed gives none)",
+              "0-40 Hz, 0-1.2 rad of flap (+-69 deg), +-1.5 rad of twist (+-86 deg)",
+              "the flap's whole quarter turn: 0-1.5708 rad (+-90 deg, a wing swept from "
+              "straight up to straight down), the other ranges kept (the twist's is within 4 deg "
+              "of a quarter turn already)", True, 3),
+    Variation("clipped-outputs", {"network.output_activation": "clipped"},
+              "the output activation", "logistic, mapped linearly onto each command's range",
+              "clipped: linear output units (the sigmoid's slope at zero) clipped to the range, "
+              "as a servo clamps a linear command", True, 3),
 )
 
 
@@ -120,18 +135,18 @@ WIND_TRAININGS = (
 
 # The order the studies train in after the baseline: the seed's wind first (the issue names it),
 # then the open choices, C_D first (every force of Eq. 1 scales with it), the wind's turbulent
-# variant before the GA's operators (the plan's last, cut first when time runs out).
-_LAST = ("roulette", "elites1", "tournament2", "sigma01")
+# variant before the GA's operators and the model's and network's other choices (the plan's
+# last, in the order they were added and trained).
+_LAST = ("roulette", "elites1", "tournament2", "sigma01", "held-twist", "wide-amplitude",
+         "clipped-outputs")
 STUDIES = (WIND_TRAININGS[0], *(v for v in VARIATIONS if v.key not in _LAST), WIND_TRAININGS[1],
            *(v for v in VARIATIONS if v.key in _LAST))
 
 # The open choices this plan does not vary (named in the report), each with what it would take.
 NOT_VARIED = (
-    "the command ranges (0-40 Hz, 0-1.2 rad, +-1.5 rad of twist: the model's ctrlrange, no "
-    "config key yet)",
-    "the twist law (the upstroke's feathering, 'rowing'; a law in tombo.wings' C source)",
-    "the output activation (logistic, mapped linearly onto each command's range: every output "
-    "a valid command)",
+    "the parent selection read as truncation (seed §4.1's 進化戦略をエリート選択, \"evolution "
+    "strategy: elite selection\", may mean the elites as the only parents; it needs a selection "
+    "operator and a number of parents the seed does not give)",
 )
 
 

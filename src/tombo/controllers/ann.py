@@ -16,8 +16,9 @@ population. The seed names the layers but not the activations or scalings; tombo
   horizontal velocity inputs read the velocity minus a commanded one, ``steer_gain`` x the way
   back capped at ``steer_speed``: an outer position loop around a network that learnt to hold
   its velocity at zero, so that a hover controller (``init``, ``transfer``) keeps station;
-- outputs: a logistic sigmoid, with biases, mapped linearly onto each command's range, so every
-  output is a valid command and a zero network commands the middle of every range; or, with a
+- outputs: a logistic sigmoid (``output_activation``; "clipped": linear units of the sigmoid's
+  slope at zero, clipped to [0, 1]), with biases, mapped linearly onto each command's range, so
+  every output is a valid command and a zero network commands the middle of every range; or, with a
   ``trim`` (frequency, amplitude, twist) given (beyond the seed), the sigmoid is shifted so that
   a zero network commands the trim on every wing (and the range stays the whole range).
 
@@ -36,7 +37,8 @@ command's range (``wings.command_ranges``, documented in ``tombo.wings``: 0-40 H
 
 Genome layout (a flat float64 vector of ``NetworkSpec.size`` genes, row-major):
 ``[W1 (I x 24), b1 (24), W2 (24 x K), b2 (K)]``, with ``hidden = tanh(x @ W1 + b1)`` (or the
-sigmoid, ``hidden_activation``) and ``y = sigmoid(hidden @ W2 + b2)``; with the seed's I = 9
+sigmoid, ``hidden_activation``) and ``y = sigmoid(hidden @ W2 + b2)`` (or clipped linear,
+``output_activation``); with the seed's I = 9
 inputs, K = 12 gives 540 genes, K = 6 gives 390.
 """
 
@@ -91,10 +93,15 @@ class NetworkSpec:
     """The seed names no activation: "tanh" (in [-1, 1], zero at zero); "logistic": the
     sigmoid in [0, 1], every unit as the outputs (the classic three-layer network's reading;
     issue 18's parity study varies it)."""
+    output_activation: str = "logistic"
+    """The seed names no activation: "logistic", the sigmoid, a smooth squashing onto each
+    command's range; "clipped": linear output units (the sigmoid's slope at zero, 1/4) clipped
+    to the range, as a servo clamps a linear command (issue 18's parity study varies it)."""
 
     CHOICES: ClassVar[dict[str, tuple]] = {"outputs": OUTPUTS,
                                            "observations": tuple(obs_sets.SETS),
-                                           "hidden_activation": ("tanh", "logistic")}
+                                           "hidden_activation": ("tanh", "logistic"),
+                                           "output_activation": ("logistic", "clipped")}
 
     def __post_init__(self):
         object.__setattr__(self, "trim", tuple(float(x) for x in self.trim))
@@ -123,6 +130,9 @@ class NetworkSpec:
         if self.hidden_activation not in self.CHOICES["hidden_activation"]:
             raise ValueError("network hidden_activation must be 'tanh' or 'logistic', got "
                              f"{self.hidden_activation!r}")
+        if self.output_activation not in self.CHOICES["output_activation"]:
+            raise ValueError("network output_activation must be 'logistic' or 'clipped', got "
+                             f"{self.output_activation!r}")
         if not (np.isfinite(self.velocity_filter) and self.velocity_filter >= 0.0):
             raise ValueError(f"network velocity_filter must be >= 0 s, got {self.velocity_filter}")
         for name in ("steer_gain", "steer_speed"):
@@ -168,7 +178,7 @@ STEERABLE = ("airspeed_station", "station", "airspeed_path", "path")
 # what must match for a genome to mean the same network under another spec (transfer; the
 # steering may differ: a hover network steered to a point is the point of it)
 SAME = ("hidden", "outputs", "altitude_scale", "trim", "velocity_filter", "dragonfly_trim",
-        "hidden_activation")
+        "hidden_activation", "output_activation")
 
 
 def transfer(genome: np.ndarray, source: NetworkSpec, target: NetworkSpec) -> np.ndarray:
@@ -248,8 +258,9 @@ class MLP:
         return self.spec.velocity_filter
 
     def trim_offset(self) -> np.ndarray:
-        """(K,) what the trim adds before the sigmoid: logit of the trim's place in each range
-        (zeros without a trim; a trim at a range's end is taken 1 % inside it)."""
+        """(K,) what the trim adds before the output activation: where it maps the trim's place
+        in each range from (the logit; clipped: 4 (place - 1/2)), zeros without a trim; a trim
+        at a range's end is taken 1 % inside it."""
         if any(self.spec.dragonfly_trim):
             return self.dragonfly_trim_offset()
         if not any(self.spec.trim):
@@ -258,7 +269,13 @@ class MLP:
         frac = np.clip((np.array(self.spec.trim) - lo) / (hi - lo), 0.01, 0.99)
         if self.spec.outputs == 6:
             frac = frac[[0, 2]]
-        return np.log(frac / (1.0 - frac)).ravel()
+        return self.inverse(frac).ravel()
+
+    def inverse(self, frac: np.ndarray) -> np.ndarray:
+        """The output activation's inverse: the sum that gives each place ``frac`` in (0, 1)."""
+        if self.spec.output_activation == "clipped":
+            return 4.0 * (frac - 0.5)
+        return np.log(frac / (1.0 - frac))
 
     def dragonfly_trim_offset(self) -> np.ndarray:
         """(18,) the logit of the dragonfly trim's place in each output's range (output 0 the
@@ -267,7 +284,7 @@ class MLP:
         lo, hi = self.ranges[0, :, 0], self.ranges[0, :, 1]  # (6,): every wing's are the same
         frac = np.clip((np.array(self.spec.dragonfly_trim) - lo) / (hi - lo), 0.01, 0.99)
         frac = np.concatenate([frac[:1], np.tile(frac[1:5], 4), frac[5:]])
-        return np.log(frac / (1.0 - frac))
+        return self.inverse(frac)
 
     def steer(self, x: np.ndarray) -> None:
         """In place: the horizontal velocity inputs (11, 12) less the commanded velocity
@@ -294,7 +311,10 @@ class MLP:
         z = np.matmul(h[:, None, :], self.w2)[:, 0] + self.b2
         if any(self.spec.trim) or any(self.spec.dragonfly_trim):
             z = z + self.trim_offset()
-        y = 0.5 + 0.5 * np.tanh(0.5 * z)
+        if self.spec.output_activation == "clipped":
+            y = np.clip(0.5 + 0.25 * z, 0.0, 1.0)
+        else:
+            y = 0.5 + 0.5 * np.tanh(0.5 * z)
         if self.spec.outputs == DRAGONFLY_OUTPUTS:
             return self.dragonfly(y)
         y = y.reshape(len(y), -1, 3)

@@ -15,6 +15,11 @@
 // step of sharpness kappa: tau is the feathering angle of the upstroke, so tau = 0 beats flat
 // both ways (no net drag force) and tau ~ 1.4 rows (flat down, feathered up).
 //
+// twist = held (config key `twist`; default `rowing`, the law above): twist target q* = tau,
+// the command itself held as the wing's angle about its span axis (the seed's own words for its
+// output, "the rotation angle of the wing about the X axis", read literally); the controller
+// then times any feathering itself. Seed commands only.
+//
 // Servo torque per hinge: kp (q*_k - q) + c v* + feed-forward, where c is the joint's own
 // damping, which MuJoCo's Euler and implicit integrators apply implicitly as -c qdot: a PD servo
 // with velocity and acceleration feed-forward ("computed torque"). The targets are taken at the
@@ -48,7 +53,7 @@
 // Config keys (optional): wings ("fore_left fore_right hind_left hind_right"), omega (1500 rad/s),
 // sharpness (3), smoothing (0.01 s: time constant of the A and tau filters; 0 passes the
 // commands through), phase (initial phases, one per wing, default 0 for all), commands (`seed`,
-// the three above, or `dragonfly`, below), torque_limit [N m], power_limit [W] and
+// the three above, or `dragonfly`, below), twist (`rowing` or `held`, above), torque_limit [N m], power_limit [W] and
 // muscle_reserve [beats] (the muscle budget, below; limits 0 or absent: none).
 //
 // commands = dragonfly: six command actuators per wing, W_frequency f [Hz], W_amplitude A
@@ -120,6 +125,7 @@ typedef struct {
   int flap_qpos[MAX_WINGS], twist_qpos[MAX_WINGS];
   int act_f[MAX_WINGS];
   int ncmd;                       // filtered commands per wing: 2 (seed) or 5 (dragonfly)
+  int twist_held;                 // seed commands: 1: q* = tau (twist = held), 0: tau h(phi)
   int act[MAX_WINGS][MAX_CMD];    // their actuators
   mjtNum torque_limit, power_limit, muscle_reserve;
   mjtNum spend[3 * MAX_WINGS];    // this step's |flap torque|, |pitch torque|, flap power > 0
@@ -375,6 +381,14 @@ static int wings_init(const mjModel* m, mjData* d, int instance) {
     return -1;
   }
   w->ncmd = mode ? 5 : 2;
+  const char* twist_law = tombo_config(m, instance, "twist", "rowing");
+  w->twist_held = !strcmp(twist_law, "held");
+  if ((!w->twist_held && strcmp(twist_law, "rowing")) || (w->twist_held && mode)) {
+    free(w);
+    mju_error(WINGS_NAME ": config key 'twist' must be 'rowing' or 'held' (held: seed commands "
+              "only), got '%s'", twist_law);
+    return -1;
+  }
   w->torque_limit = tombo_config_real(m, instance, WINGS_NAME, "torque_limit", "0");
   w->power_limit = tombo_config_real(m, instance, WINGS_NAME, "power_limit", "0");
   w->muscle_reserve = tombo_config_real(m, instance, WINGS_NAME, "muscle_reserve", "0.5");
@@ -560,7 +574,7 @@ static void targets(const wings_data* w, mjtNum phi, mjtNum step, mjtNum x[MAX_C
     const mjtNum cosp[3] = {cp * cs + sp * ss, cp, cp * cs - sp * ss};
     for (int j = 0; j < 3; j++) {
       flap[j] = x[0][j] * sinp[j];
-      twist[j] = x[1][j] * 0.5 * (1 + tanh(w->kappa * cosp[j]) / tk);
+      twist[j] = w->twist_held ? x[1][j] : x[1][j] * 0.5 * (1 + tanh(w->kappa * cosp[j]) / tk);
     }
     return;
   }
@@ -716,7 +730,7 @@ static void wings_advance(const mjModel* m, mjData* d, int instance) {
 void tombo_register_wings(void) {
   static const char* attributes[] = {"wings",    "omega",        "sharpness",  "smoothing",
                                      "phase",    "commands",     "torque_limit",
-                                     "power_limit", "muscle_reserve"};
+                                     "power_limit", "muscle_reserve", "twist"};
   mjpPlugin p;
   mjp_defaultPlugin(&p);
   p.name = WINGS_NAME;
