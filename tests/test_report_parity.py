@@ -3,6 +3,7 @@ closed forms and an independent recursion, its plan, its cached tests, its Markd
 (every number of the fixture reaches the report, every table is whole), and its splice into a
 stored report (3b after section 3, 5b after section 5, section 3's verdict replaced)."""
 
+import dataclasses
 import functools
 import json
 import math
@@ -299,3 +300,30 @@ def test_splice_puts_3b_after_section_3_and_5b_after_section_5(tmp_path):
     results = json.loads((stored / "results.json").read_text())
     assert results["twelve"] == 1 and results["parity"]["section3_verdict"] == verdict.split(
         " | ")[-1][:-2]
+
+
+def test_holm_steps_down_and_stops_at_the_first_kept_hypothesis():
+    # Holm (1979): m = 4 sorted p against 0.05/4, 0.05/3, 0.05/2, 0.05/1
+    assert parity.holm([0.01, 0.04, 0.03, 0.005]) == [True, False, False, True]
+    # 0.012 < 0.0125 and 0.0166 < 0.01667, then 0.02 < 0.025 and 0.04 < 0.05: all rejected
+    assert parity.holm([0.04, 0.012, 0.02, 0.0166]) == [True] * 4
+    # the step-down stops: the second smallest, 0.04 (below 0.05 alone), fails 0.05 / 2
+    assert parity.holm([0.001, 0.3, 0.04]) == [True, False, False]
+    assert parity.holm([0.007] * 13) == [False] * 13  # 3 seeds each: 0.007 > 0.05 / 13
+
+
+def test_the_family_of_readings_is_corrected_by_holm(tmp_path):
+    r = _fixture(tmp_path)
+    tiny = [(s, dataclasses.replace(f, airtime_s=1.0 + s)) for s, f in r.baseline[:5]]
+    r.variations = {k: r.baseline[:3] for k in r.variations}  # the baseline's own: no shift
+    r.variations["control60"] = tiny  # 5 seeds below all 10: p = 2 / C(15, 5) = 0.0007
+    r.variations["cd2"] = tiny[:3]  # 3 seeds below all 10: p = 0.007, shown alone only
+    text = parity_text.family_text(r, parity.VARIATIONS, r.airtimes(r.baseline))
+    m = len(parity.VARIATIONS)
+    assert f"the {m} readings are {m} tests" in text
+    assert f"below {parity_text.p_text(0.05 / m)}" in text
+    assert "shifts shown alone (`cd2`, `control60`), `control60` survives it." in text
+    r.variations["control60"] = r.baseline[:3]
+    r.variations["cd2"] = r.baseline[:3]
+    text = parity_text.family_text(r, parity.VARIATIONS, r.airtimes(r.baseline))
+    assert text.endswith("No reading shows a shift even alone.")

@@ -314,6 +314,19 @@ def rank_sum_p(a, b) -> float:
     return float(np.mean(np.asarray(sums) >= seen - 1e-9))
 
 
+def holm(ps, alpha: float = 0.05) -> list[bool]:
+    """Holm's step-down test (Holm 1979, Scand. J. Statist. 6:65): which of the p-values ``ps``
+    reject at a family-wise error rate ``alpha``: the i-th smallest (from 0) against
+    alpha / (m - i), stopping at the first that does not."""
+    ps = np.asarray(ps, float)
+    reject = [False] * len(ps)
+    for i, j in enumerate(np.argsort(ps, kind="stable")):
+        if ps[j] >= alpha / (len(ps) - i):
+            break
+        reject[j] = True
+    return reject
+
+
 def figures(r: ParityResults, folder: Path) -> dict[str, Path]:
     """The airtime of every flight of 3b and 5b, the paper's ~90 s marked."""
     from tombo import figures as f

@@ -17,6 +17,7 @@ from tombo_experiments.parity import (
     WIND_TRAININGS,
     ParityResults,
     baseline_name,
+    holm,
     rank_sum_p,
     reach,
     upper_bound,
@@ -153,7 +154,8 @@ def section_3b(r: ParityResults, out, figs: dict) -> list[str]:
                   + (", the whole test," if longest >= r.test_seconds - 1e-9 else "")
                   + f" with `{ran[by].label}`; "
                   + ("none reaches" if longest < PAPER_AIRTIME_S else "it reaches")
-                  + f" the paper's ~{PAPER_AIRTIME_S:g} s. " + _kept(r, ran, base), ""]
+                  + f" the paper's ~{PAPER_AIRTIME_S:g} s. " + _kept(r, ran, base), "",
+                  family_text(r, ran, base), ""]
     rest = [v for v in VARIATIONS if not r.variations.get(v.key)]
     skipped = [f"{v.choice} ({v.reading})" for v in rest] + list(NOT_VARIED)
     if skipped:
@@ -178,6 +180,22 @@ def walls_text(r: ParityResults) -> str:
                  f"[{min(rest):.0f} - {max(rest):.0f}] over {len(rest)} "
                  f"run{'s' if len(rest) != 1 else ''}")
     return text + f"; {sum(r.walls.values()) / 3600:.1f} h of training in all."
+
+
+def family_text(r: ParityResults, ran, base) -> str:
+    """The readings' p-values as one family: which shifts survive Holm's correction."""
+    ps = [rank_sum_p(r.airtimes(r.variations[v.key]), base) for v in ran]
+    shown = [v.key for v, p in zip(ran, ps, strict=True) if p < SIGNIFICANCE]
+    kept = [v.key for v, ok in zip(ran, holm(ps, SIGNIFICANCE), strict=True) if ok]
+    text = (f"Taken together the {len(ran)} readings are {len(ran)} tests, so a p below "
+            f"{SIGNIFICANCE:g} in one of them can come by chance: at a family-wise "
+            f"{SIGNIFICANCE:g} (Holm's step-down test) the smallest p must be below "
+            f"{p_text(SIGNIFICANCE / len(ran))}. ")
+    if not shown:
+        return text + "No reading shows a shift even alone."
+    names = ", ".join(f"`{k}`" for k in kept) if kept else "none"
+    return text + (f"Of the shifts shown alone ({', '.join(f'`{k}`' for k in shown)}), "
+                   f"{names} survive{'s' if len(kept) == 1 else ''} it.")
 
 
 def _kept(r: ParityResults, ran, base) -> str:
