@@ -255,7 +255,7 @@ def test_a_held_twist_rows_no_lift(model):
     top = wings.command_ranges(held)[0, :, 1]
     fz = _held_stroke(held, np.array([top[0], top[1], TWIST]), strokes=10)
     w = weight(held)
-    assert abs(fz.mean()) < 0.1 * w, fz.mean() / w
+    assert abs(fz.mean()) < 1e-3 * w, fz.mean() / w  # (the closed form: 0)
     assert _held_stroke(model, np.array([top[0], top[1], TWIST]), strokes=2).mean() > 1.5 * w
 
 
@@ -274,13 +274,18 @@ def test_configured_command_ranges_are_the_models_and_clamp_the_commands():
     np.testing.assert_allclose(advance, 2 * np.pi * 20.0 * m.opt.timestep, atol=1e-12)
     np.testing.assert_allclose(_state(m, data)[:, 1:], [[1.5, 0.5]] * 4, atol=1e-9)
     # the default leaves the MJCF as written (the seed's presets: the same model)
-    assert build_model().actuator_ctrlrange.tobytes() == \
-        build_model(ModelConfig(frequency_range=(0.0, 0.0))).actuator_ctrlrange.tobytes()
+    from tombo.model import SCENE_XML
+
+    written = mujoco.MjSpec.from_file(str(SCENE_XML)).compile()
+    assert build_model().actuator_ctrlrange.tobytes() == written.actuator_ctrlrange.tobytes()
 
 
 @pytest.mark.parametrize("kwargs,match", [
-    ({"frequency_range": (10.0, 5.0)}, "frequency_range must be"),
-    ({"amplitude_range": (-1.0, 1.0)}, "amplitude_range must not go below 0"),
+    ({"frequency_range": (10.0, 5.0)}, r"frequency_range must be \[low, high\] with 0 <= low"),
+    ({"frequency_range": (0.0, 300.0)}, "high <= 238.7"),  # the servos' 1500 rad/s
+    ({"amplitude_range": (-1.0, 1.0)}, "amplitude_range must be"),
+    ({"twist_range": (-4.0, 1.0)}, "-3.142 <= low"),
+    ({"twist_range": (1.0, 2.0, 3.0)}, "twist_range must be two numbers"),
     ({"flyer": "anax", "twist_law": "held"}, "twist_law is the seed's flyer's"),
     ({"flyer": "anax", "frequency_range": (0.0, 30.0)}, "frequency_range is the seed's flyer's"),
     ({"twist_law": "sine"}, "twist_law must be one of rowing, held"),
@@ -290,11 +295,15 @@ def test_bad_command_settings_are_refused(kwargs, match):
         ModelConfig(**kwargs)
 
 
-def test_the_plugin_refuses_an_unknown_twist_law():
+@pytest.mark.parametrize("flyer,law,match", [
+    ("seed", "sine", "'twist' must be 'rowing' or 'held', got 'sine'"),
+    ("anax", "held", "twist = held needs commands = seed"),
+])
+def test_the_plugin_refuses_a_twist_law_it_cannot_apply(flyer, law, match):
     from tombo.model import build_spec
 
-    spec = build_spec()
+    spec = build_spec(ModelConfig(flyer=flyer))
     plugin = {p.name: p for p in spec.plugins}["wings"]
-    plugin.config = {**plugin.config, "twist": "sine"}
-    with pytest.raises(Exception, match="'twist' must be 'rowing' or 'held'"):
+    plugin.config = {**plugin.config, "twist": law}
+    with pytest.raises(Exception, match=match):
         mujoco.MjData(spec.compile())

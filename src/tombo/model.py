@@ -146,20 +146,12 @@ class ModelConfig:
         if self.muscle_fraction > 1.0:
             raise ValueError(f"model muscle_fraction is a share of the body mass (0-1], got "
                              f"{self.muscle_fraction!r}")
-        for name, command in COMMAND_RANGE_KEYS.items():
-            lo, hi = (float(v) for v in getattr(self, name))
-            if (lo, hi) == (0.0, 0.0):
-                continue
-            if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
-                raise ValueError(f"model {name} must be [low, high] with low < high (or [0, 0]: "
-                                 f"the MJCF's), got {[lo, hi]!r}")
-            if command != "twist" and lo < 0:
-                raise ValueError(f"model {name} must not go below 0 (a negative {command} is "
-                                 f"none), got {[lo, hi]!r}")
+        for name in COMMAND_RANGE_KEYS:
+            object.__setattr__(self, name, self._command_range(name))
         if self.flyer != "seed":
             seed = ModelConfig()
             for name in (*COMMAND_RANGE_KEYS, "twist_law"):
-                if _plain(getattr(self, name)) != _plain(getattr(seed, name)):
+                if getattr(self, name) != getattr(seed, name):
                     raise ValueError(f"model {name} is the seed's flyer's; flyer {self.flyer!r} "
                                      f"takes dragonfly commands with their own ranges "
                                      f"(models/{self.flyer}/{self.flyer}.xml): leave {name} unset")
@@ -168,6 +160,26 @@ class ModelConfig:
                     raise ValueError(f"model {name} shapes the seed's flyer; flyer "
                                      f"{self.flyer!r} has its own sizes and masses "
                                      f"(models/{self.flyer}/README.md): leave {name} unset")
+
+    def _command_range(self, name: str) -> tuple[float, float]:
+        """A command range key checked, as a tuple: [0, 0] (the MJCF's) or [low, high] within
+        what the stroke can mean: a frequency below the servo bandwidth omega / 2 pi (the
+        servos follow nothing faster), an amplitude up to pi, a twist within +-pi."""
+        value = getattr(self, name)
+        try:
+            lo, hi = (float(v) for v in value)
+        except (TypeError, ValueError):
+            raise ValueError(f"model {name} must be two numbers [low, high] (or [0, 0]: the "
+                             f"MJCF's), got {value!r}") from None
+        if (lo, hi) == (0.0, 0.0):
+            return lo, hi
+        top = {"frequency_range": self.servo_omega / (2 * np.pi), "amplitude_range": np.pi,
+               "twist_range": np.pi}[name]
+        bottom = -np.pi if name == "twist_range" else 0.0
+        if not (np.isfinite(lo) and np.isfinite(hi) and bottom <= lo < hi <= top):
+            raise ValueError(f"model {name} must be [low, high] with {bottom:.4g} <= low < high "
+                             f"<= {top:.4g} (or [0, 0]: the MJCF's), got {[lo, hi]!r}")
+        return lo, hi
 
     @property
     def stroke_plane_deg(self) -> float:
@@ -184,11 +196,6 @@ class ModelConfig:
         if self.wing_law == "auto":
             return "dickinson1999" if self.flyer == "anax" else "off"
         return self.wing_law
-
-
-def _plain(value):
-    """A config value as compared: a list or tuple of numbers as a tuple of floats."""
-    return tuple(float(v) for v in value) if isinstance(value, list | tuple) else value
 
 
 def _spec(config: ModelConfig) -> mujoco.MjSpec:
@@ -250,10 +257,10 @@ def _commands(spec: mujoco.MjSpec, config: ModelConfig) -> None:
     """The seed flyer's command ranges and twist law, where the config sets them (else the
     MJCF's: the model is left exactly as written)."""
     for name, command in COMMAND_RANGE_KEYS.items():
-        rng = [float(v) for v in getattr(config, name)]
-        if rng != [0.0, 0.0]:
+        rng = getattr(config, name)
+        if rng != (0.0, 0.0):
             for wing in WINGS:
-                spec.actuator(f"{wing}_{command}").ctrlrange = rng
+                spec.actuator(f"{wing}_{command}").ctrlrange = list(rng)
     if config.twist_law != "rowing":
         wings = {p.name: p for p in spec.plugins}["wings"]
         wings.config = {**wings.config, "twist": config.twist_law}

@@ -14,10 +14,11 @@ other keys): ``upside_down_fraction``, the share with body up . world up < 0 (af
 control step), and ``command_limit_fraction``, the share of the commands (each wing's
 frequency, amplitude and twist at each control step, as clipped to their ranges) within
 ``LIMIT_TOLERANCE`` of the range's width from either end (a sigmoid output below 0.01 or above
-0.99: its pre-activation beyond +-4.6); a bang-bang controller scores near 1, a smooth one near
-0. The wrapper that counts them passes the commands on unchanged. And the tilt, the angle of
-body up from world up (arccos of body up . world up) after each airborne control step:
-``tilt_mean_deg`` and its 95th percentile ``tilt_p95_deg``.
+0.99: its pre-activation beyond +-4.6; a clipped output's beyond +-1.96); a bang-bang
+controller scores near 1, a smooth one near 0. The wrapper that counts them passes the
+commands on unchanged. And the tilt, the angle of body up from world up (arccos of body up .
+world up) after each airborne control step: ``tilt_mean_deg`` and its 95th percentile
+``tilt_p95_deg``.
 """
 
 from __future__ import annotations

@@ -108,8 +108,8 @@ VARIATIONS = (
               "the command ranges (the seed gives none)",
               "0-40 Hz, 0-1.2 rad of flap (+-69 deg), +-1.5 rad of twist (+-86 deg)",
               "the flap's whole quarter turn: 0-1.5708 rad (+-90 deg, a wing swept from "
-              "straight up to straight down), the other ranges kept (the twist's is within 4 deg "
-              "of a quarter turn already)", True, 3),
+              "straight up to straight down), the other ranges kept (the twist's is within 4.1 "
+              "deg of a quarter turn already)", True, 3),
     Variation("clipped-outputs", {"network.output_activation": "clipped"},
               "the output activation", "logistic, mapped linearly onto each command's range",
               "clipped: linear output units (the sigmoid's slope at zero) clipped to the range, "
@@ -317,8 +317,11 @@ def rank_sum_p(a, b) -> float:
 def holm(ps, alpha: float = 0.05) -> list[bool]:
     """Holm's step-down test (Holm 1979, Scand. J. Statist. 6:65): which of the p-values ``ps``
     reject at a family-wise error rate ``alpha``: the i-th smallest (from 0) against
-    alpha / (m - i), stopping at the first that does not."""
+    alpha / (m - i), stopping at the first that does not (strictly below, as the report's
+    ``p < SIGNIFICANCE``; Holm writes <=, which only an exact tie tells apart)."""
     ps = np.asarray(ps, float)
+    if np.isnan(ps).any():
+        raise ValueError(f"holm: a p-value is NaN: {ps.tolist()}")
     reject = [False] * len(ps)
     for i, j in enumerate(np.argsort(ps, kind="stable")):
         if ps[j] >= alpha / (len(ps) - i):

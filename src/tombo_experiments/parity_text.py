@@ -155,7 +155,7 @@ def section_3b(r: ParityResults, out, figs: dict) -> list[str]:
                   + f" with `{ran[by].label}`; "
                   + ("none reaches" if longest < PAPER_AIRTIME_S else "it reaches")
                   + f" the paper's ~{PAPER_AIRTIME_S:g} s. " + _kept(r, ran, base), "",
-                  family_text(r, ran, base), ""]
+                  *([family_text(r, ran, base), ""] if len(ran) > 1 else [])]
     rest = [v for v in VARIATIONS if not r.variations.get(v.key)]
     skipped = [f"{v.choice} ({v.reading})" for v in rest] + list(NOT_VARIED)
     if skipped:
@@ -187,6 +187,8 @@ def family_text(r: ParityResults, ran, base) -> str:
     ps = [rank_sum_p(r.airtimes(r.variations[v.key]), base) for v in ran]
     shown = [v.key for v, p in zip(ran, ps, strict=True) if p < SIGNIFICANCE]
     kept = [v.key for v, ok in zip(ran, holm(ps, SIGNIFICANCE), strict=True) if ok]
+    if len(ran) < 2:
+        return ""
     text = (f"Taken together the {len(ran)} readings are {len(ran)} tests, so a p below "
             f"{SIGNIFICANCE:g} in one of them can come by chance: at a family-wise "
             f"{SIGNIFICANCE:g} (Holm's step-down test) the smallest p must be below "
@@ -200,16 +202,18 @@ def family_text(r: ParityResults, ran, base) -> str:
 
 def _kept(r: ParityResults, ran, base) -> str:
     """Which readings replace a paper default: one at least as faithful to the text that
-    flies longer at p < SIGNIFICANCE; none otherwise."""
-    better = [v for v in ran if v.as_faithful
-              and rank_sum_p(r.airtimes(r.variations[v.key]), base) < SIGNIFICANCE
+    flies longer, its shift surviving Holm's correction over all the readings; none
+    otherwise."""
+    survive = holm([rank_sum_p(r.airtimes(r.variations[v.key]), base) for v in ran],
+                   SIGNIFICANCE)
+    better = [v for v, ok in zip(ran, survive, strict=True) if v.as_faithful and ok
               and np.median(r.airtimes(r.variations[v.key])) > np.median(base)]
     if better:
         return ("At least as faithful to the text and longer: " + ", ".join(
             v.reading for v in better) + "; the `paper-*` presets keep their readings "
             "until more seeds confirm it.")
-    return ("No reading is both at least as faithful to the text and shown to fly longer: the "
-            "`paper-*` presets keep their readings.")
+    return ("No reading is both at least as faithful to the text and shown to fly longer (its "
+            "shift surviving the correction below): the `paper-*` presets keep their readings.")
 
 
 def section_5b(r: ParityResults, out, figs: dict) -> list[str]:

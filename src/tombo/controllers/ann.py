@@ -278,7 +278,7 @@ class MLP:
         return np.log(frac / (1.0 - frac))
 
     def dragonfly_trim_offset(self) -> np.ndarray:
-        """(18,) the logit of the dragonfly trim's place in each output's range (output 0 the
+        """(18,) ``inverse`` of the dragonfly trim's place in each output's range (output 0 the
         frequency, 1-16 each wing's amplitude, offset, attacks, 17 the hind wings' lead; a trim
         at or beyond a range's end is taken 1 % inside it)."""
         lo, hi = self.ranges[0, :, 0], self.ranges[0, :, 1]  # (6,): every wing's are the same

@@ -118,6 +118,9 @@ class HoverEnv(FlightEnv):
     | amplitude        | 0 .. 1.2 rad       | the flap's half-amplitude                         |
     | twist            | -1.5 .. 1.5 rad    | the upstroke's feathering angle                   |
 
+    (the MJCF's ranges and twist law; ``model.frequency_range``, ``amplitude_range``,
+    ``twist_range`` and ``twist_law`` set others)
+
     ## Observation Space
     ``Box(float64)`` of the observation set ``observations`` (``tombo.observations`` has the
     definitions): ``"seed"`` (9, the default of the paper presets), ``"velocity"`` (16),

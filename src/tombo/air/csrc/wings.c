@@ -53,8 +53,9 @@
 // Config keys (optional): wings ("fore_left fore_right hind_left hind_right"), omega (1500 rad/s),
 // sharpness (3), smoothing (0.01 s: time constant of the A and tau filters; 0 passes the
 // commands through), phase (initial phases, one per wing, default 0 for all), commands (`seed`,
-// the three above, or `dragonfly`, below), twist (`rowing` or `held`, above), torque_limit [N m], power_limit [W] and
-// muscle_reserve [beats] (the muscle budget, below; limits 0 or absent: none).
+// the three above, or `dragonfly`, below), twist (`rowing` or `held`, above), torque_limit
+// [N m], power_limit [W] and muscle_reserve [beats] (the muscle budget, below; limits 0 or
+// absent: none).
 //
 // commands = dragonfly: six command actuators per wing, W_frequency f [Hz], W_amplitude A
 // [rad], W_offset q0 [rad], W_attack_down, W_attack_up [rad] and W_phase delta [rad], all but f
@@ -383,10 +384,15 @@ static int wings_init(const mjModel* m, mjData* d, int instance) {
   w->ncmd = mode ? 5 : 2;
   const char* twist_law = tombo_config(m, instance, "twist", "rowing");
   w->twist_held = !strcmp(twist_law, "held");
-  if ((!w->twist_held && strcmp(twist_law, "rowing")) || (w->twist_held && mode)) {
+  if (!w->twist_held && strcmp(twist_law, "rowing")) {
     free(w);
-    mju_error(WINGS_NAME ": config key 'twist' must be 'rowing' or 'held' (held: seed commands "
-              "only), got '%s'", twist_law);
+    mju_error(WINGS_NAME ": config key 'twist' must be 'rowing' or 'held', got '%s'", twist_law);
+    return -1;
+  }
+  if (w->twist_held && mode) {
+    free(w);
+    mju_error(WINGS_NAME ": twist = held needs commands = seed (the dragonfly commands set the "
+              "angles of attack themselves)");
     return -1;
   }
   w->torque_limit = tombo_config_real(m, instance, WINGS_NAME, "torque_limit", "0");
