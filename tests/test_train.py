@@ -423,7 +423,10 @@ def test_init_that_cannot_start_the_network_is_a_config_error(hover_run, tmp_pat
     shutil.copytree(hover_run, tmp_path / "hover")
     for extra, message in (({"network.hidden": 6}, "network hidden is 5, this config's 6"),
                            ({"network.observations": "velocity"}, "forward_airspeed"),
-                           ({"network.trim": [0.0, 0.0, 0.0]}, "network trim")):
+                           ({"network.trim": [0.0, 0.0, 0.0]}, "network trim"),
+                           ({"model.twist_law": "held"}, "trained with model.twist_law = rowing"),
+                           ({"model.amplitude_range": [0.0, 1.0]},
+                            r"model.amplitude_range = \[0.0, 0.0\], this run has \[0.0, 1.0\]")):
         c = _config(**{**HOVER, **extra, "init": str(tmp_path / "hover")})
         with pytest.raises(cfg.ConfigError, match=message):
             train(c, tmp_path / "bad")

@@ -96,13 +96,20 @@ def initial_genome(config: dict, spec) -> tuple[np.ndarray, dict]:
     (``tombo.controllers.ann.transfer``), and the controller file (``runs.load_controller``);
     ConfigError (or RunError for a missing or corrupt file) naming the problem."""
     from tombo.controllers.ann import transfer
+    from tombo.model import COMMAND_RANGE_KEYS
 
     source = runs.load_controller(config["init"])
+    trained = cfg.loads(source["config_toml"])
     try:
-        genome = transfer(source["genome"],
-                          cfg.network_spec(cfg.loads(source["config_toml"])), spec)
+        genome = transfer(source["genome"], cfg.network_spec(trained), spec)
     except (ValueError, cfg.ConfigError) as e:
         raise cfg.ConfigError(f"init {source['path']} cannot start this network: {e}") from None
+    for key in (*COMMAND_RANGE_KEYS, "twist_law"):  # what the same outputs command
+        was, now = trained["model"][key], config["model"][key]
+        if was != now:
+            raise cfg.ConfigError(f"init {source['path']} was trained with model.{key} = {was}, "
+                                  f"this run has {now}: its outputs would command other "
+                                  f"strokes; set model.{key} = {was} or start afresh")
     return genome, source
 
 
