@@ -65,17 +65,19 @@ class Variation:
 
 # The seed's open choices (SUMMARY.md, "Not given by the paper"), each varied alone, in the order
 # they train (after the steady wind, ``STUDIES``): C_D first (every force of Eq. 1 scales with
-# it: the likeliest to move the airtime), over enough seeds for a rank-sum test to show a large
-# shift; the others as the budget allows.
+# it: the likeliest to move the airtime), the others as the budget allows, each over 3 seeds at
+# first (enough for a rank-sum test to show a large shift alone); then C_D, whose 3 seeds
+# reached ~90 s twice, over all 10 of the baseline's, and the three whose 3 seeds each showed a
+# shift alone over 5 (enough for the shift to survive Holm's correction: 2 / C(15, 5) = 0.0007).
 VARIATIONS = (
     Variation("cd2", {"air.cd": 2.0}, "drag coefficient C_D (Eq. 1 names it, gives no value)",
               "1.2: a square flat plate broadside to the flow (1.17-1.28)",
               "2.0: a flat plate broadside in two-dimensional flow (1.98), the long-wing limit",
-              False, 3),  # the seed's boxes are short plates (the wings' aspect ratio ~3.4)
+              False, 10),  # the seed's boxes are short plates (the wings' aspect ratio ~3.4)
     Variation("control60", {"episode.control_dt": 0.0165}, "control rate",
               "100 Hz, from the convergence study",
               "60.6 Hz: the network once per PhysX step at its default 1/60 s (0.0165 s, the "
-              "nearest whole number of the 0.5 ms physics steps)", True, 3),
+              "nearest whole number of the 0.5 ms physics steps)", True, 5),
     Variation("logistic-hidden", {"network.hidden_activation": "logistic"},
               "hidden units' activation", "tanh (in [-1, 1], zero at zero)",
               "logistic: the outputs' sigmoid in every unit, the classic three-layer "
@@ -98,12 +100,12 @@ VARIATIONS = (
     Variation("sigma01", {"ga.mutation_sigma": 0.1}, "GA mutation step (gaussian sigma)",
               "0.3: a third of a weight's initial spread, N(0, 1)",
               "0.1: a finer step (a tenth of that spread), the mutation's other local reading",
-              True, 3),
+              True, 5),
     Variation("held-twist", {"model.twist_law": "held"}, "the twist law",
               "rowing: tau the upstroke's feathering angle (flat down, feathered up)",
               "held: tau the wing's angle about its span axis, held through the stroke (the "
               "seed's words for the output, read literally; the network times any feathering)",
-              True, 3),
+              True, 5),
     Variation("wide-amplitude", {"model.amplitude_range": [0.0, 1.5708]},
               "the command ranges (the seed gives none)",
               "0-40 Hz, 0-1.2 rad of flap (+-69 deg), +-1.5 rad of twist (+-86 deg)",
