@@ -329,6 +329,17 @@ def test_the_family_of_readings_is_corrected_by_holm(tmp_path):
     assert text.endswith("No reading shows a shift even alone.")
 
 
+def test_the_longest_flight_names_every_reading_that_flew_it(tmp_path):
+    r = _fixture(tmp_path)
+    whole = [(s, dataclasses.replace(f, airtime_s=120.0)) for s, f in r.baseline[:3]]
+    r.variations = {k: r.baseline[:3] for k in r.variations}
+    a, b = parity.VARIATIONS[0], parity.VARIATIONS[-1]
+    r.variations[a.key], r.variations[b.key] = whole, whole[:1] + r.baseline[1:3]
+    text = "\n".join(parity_text.section_3b(r, tmp_path, {}))
+    assert (f"Longest test flight of any reading: 120.0 s, the whole test, with `{a.label}`, "
+            f"`{b.label}`; it reaches the paper's ~90 s.") in text
+
+
 def test_a_default_gives_way_only_to_a_faithful_longer_reading_that_survives_holm(tmp_path):
     r = _fixture(tmp_path)
     base = r.airtimes(r.baseline)

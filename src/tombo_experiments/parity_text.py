@@ -148,11 +148,12 @@ def section_3b(r: ParityResults, out, figs: dict) -> list[str]:
             lines.append(f"| {v.choice} | {v.default} | {v.reading} | `{v.label}` | {per_seed} | "
                          f"{np.median(a):.1f} (`paper-12`, the same seeds: {same:.1f}) | "
                          f"{p_text(p)} | {_moves(p, np.median(a), median, m, n)} | {hits} of {m} |")
-        longest, by = max(((f.airtime_s, i) for i, v in enumerate(ran)
-                           for _, f in r.variations[v.key]))
+        longest = max(f.airtime_s for v in ran for _, f in r.variations[v.key])
+        by = [f"`{v.label}`" for v in ran
+              if any(f.airtime_s >= longest - 1e-9 for _, f in r.variations[v.key])]
         lines += ["", f"Longest test flight of any reading: {longest:.1f} s"
                   + (", the whole test," if longest >= r.test_seconds - 1e-9 else "")
-                  + f" with `{ran[by].label}`; "
+                  + f" with {', '.join(by)}; "
                   + ("none reaches" if longest < PAPER_AIRTIME_S else "it reaches")
                   + f" the paper's ~{PAPER_AIRTIME_S:g} s. " + _kept(r, ran, base), "",
                   *([family_text(r, ran, base), ""] if len(ran) > 1 else [])]
