@@ -68,7 +68,9 @@ class Variation:
 # it: the likeliest to move the airtime), the others as the budget allows, each over 3 seeds at
 # first (enough for a rank-sum test to show a large shift alone); then C_D, whose 3 seeds
 # reached ~90 s twice, over all 10 of the baseline's, and the three whose 3 seeds each showed a
-# shift alone over 5 (enough for the shift to survive Holm's correction: 2 / C(15, 5) = 0.0007).
+# shift alone over 5 (enough for the shift to survive Holm's correction: 2 / C(15, 5) = 0.0007);
+# last, over 5 too, the clipped outputs (as faithful, longer at p 0.049 alone) and the binary
+# tournament (one of its 3 flew the whole test).
 VARIATIONS = (
     Variation("cd2", {"air.cd": 2.0}, "drag coefficient C_D (Eq. 1 names it, gives no value)",
               "1.2: a square flat plate broadside to the flow (1.17-1.28)",
@@ -96,7 +98,7 @@ VARIATIONS = (
     Variation("tournament2", {"ga.tournament_size": 2}, "GA tournament size",
               "3 (moderate pressure: the best is a parent ~3x as often as the average)",
               "2: the binary tournament, the commonest (Goldberg & Deb 1991), gentler pressure",
-              True, 3),
+              True, 5),
     Variation("sigma01", {"ga.mutation_sigma": 0.1}, "GA mutation step (gaussian sigma)",
               "0.3: a third of a weight's initial spread, N(0, 1)",
               "0.1: a finer step (a tenth of that spread), the mutation's other local reading",
@@ -115,7 +117,7 @@ VARIATIONS = (
     Variation("clipped-outputs", {"network.output_activation": "clipped"},
               "the output activation", "logistic, mapped linearly onto each command's range",
               "clipped: linear output units (the sigmoid's slope at zero) clipped to the range, "
-              "as a servo clamps a linear command", True, 3),
+              "as a servo clamps a linear command", True, 5),
 )
 
 
