@@ -318,14 +318,16 @@ def test_the_family_of_readings_is_corrected_by_holm(tmp_path):
     r.variations = {k: r.baseline[:3] for k in r.variations}  # the baseline's own: no shift
     r.variations["control60"] = tiny  # 5 seeds below all 10: p = 2 / C(15, 5) = 0.0007
     r.variations["cd2"] = tiny[:3]  # 3 seeds below all 10: p = 0.007, shown alone only
-    text = parity_text.family_text(r, parity.VARIATIONS, r.airtimes(r.baseline))
+    text = parity_text.family_text(parity.VARIATIONS, parity_text.p_values(
+        r, parity.VARIATIONS, r.airtimes(r.baseline)))
     m = len(parity.VARIATIONS)
     assert f"the {m} readings are {m} tests" in text
     assert f"below {parity_text.p_text(0.05 / m)}" in text
     assert "shifts shown alone (`cd2`, `control60`), `control60` survives it." in text
     r.variations["control60"] = r.baseline[:3]
     r.variations["cd2"] = r.baseline[:3]
-    text = parity_text.family_text(r, parity.VARIATIONS, r.airtimes(r.baseline))
+    text = parity_text.family_text(parity.VARIATIONS, parity_text.p_values(
+        r, parity.VARIATIONS, r.airtimes(r.baseline)))
     assert text.endswith("No reading shows a shift even alone.")
 
 
@@ -346,12 +348,15 @@ def test_a_default_gives_way_only_to_a_faithful_longer_reading_that_survives_hol
     long = [(s, dataclasses.replace(f, airtime_s=100.0 + s)) for s, f in r.baseline]
     r.variations = {k: r.baseline[:3] for k in r.variations}
     faithful = next(v for v in parity.VARIATIONS if v.as_faithful)
+
+    def kept():
+        ps = parity_text.p_values(r, parity.VARIATIONS, base)
+        return parity_text._kept(r, parity.VARIATIONS, base, ps)
+
     r.variations[faithful.key] = long[:3]  # p = 0.007 alone: does not survive 11 tests
-    text = parity_text._kept(r, parity.VARIATIONS, base)
-    assert text.startswith("No reading is both at least as faithful")
+    assert kept().startswith("No reading is both at least as faithful")
     r.variations[faithful.key] = long  # 10 seeds above all 10: p = 2 / C(20, 10)
-    assert parity_text._kept(r, parity.VARIATIONS, base).startswith(
-        f"At least as faithful to the text and longer: {faithful.reading};")
+    assert kept().startswith(f"At least as faithful to the text and longer: {faithful.reading};")
     unfaithful = next(v for v in parity.VARIATIONS if not v.as_faithful)
     r.variations[faithful.key], r.variations[unfaithful.key] = r.baseline[:3], long
-    assert parity_text._kept(r, parity.VARIATIONS, base).startswith("No reading")
+    assert kept().startswith("No reading")

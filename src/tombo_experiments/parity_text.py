@@ -130,6 +130,7 @@ def section_3b(r: ParityResults, out, figs: dict) -> list[str]:
                                       where=_where(base, PAPER_AIRTIME_S),
                                       bound=upper_bound(k, n)), ""]
     ran = [v for v in VARIATIONS if r.variations.get(v.key)]
+    ps = p_values(r, ran, base)
     if ran:
         lines += [VARIED.format(n=n, alpha=SIGNIFICANCE), "",
                   "| choice | `paper-12` (kept) | reading tried | config | test airtime per "
@@ -138,7 +139,7 @@ def section_3b(r: ParityResults, out, figs: dict) -> list[str]:
         for v in ran:
             pairs = r.variations[v.key]
             a = r.airtimes(pairs)
-            p = rank_sum_p(a, base)
+            p = ps[v.key]
             same = np.median([f.airtime_s for s, f in r.baseline
                               if s in {seed for seed, _ in pairs}])
             per_seed = ", ".join(f"{f.airtime_s:.1f}" + (
@@ -155,8 +156,9 @@ def section_3b(r: ParityResults, out, figs: dict) -> list[str]:
                   + (", the whole test," if longest >= r.test_seconds - 1e-9 else "")
                   + f" with {', '.join(by)}; "
                   + ("none reaches" if longest < PAPER_AIRTIME_S else "it reaches")
-                  + f" the paper's ~{PAPER_AIRTIME_S:g} s. " + _kept(r, ran, base), "",
-                  *([family_text(r, ran, base), ""] if len(ran) > 1 else [])]
+                  + f" the paper's ~{PAPER_AIRTIME_S:g} s. " + _kept(r, ran, base, ps), ""]
+        family = family_text(ran, ps)
+        lines += [family, ""] if family else []
     rest = [v for v in VARIATIONS if not r.variations.get(v.key)]
     skipped = [f"{v.choice} ({v.reading})" for v in rest] + list(NOT_VARIED)
     if skipped:
@@ -183,13 +185,20 @@ def walls_text(r: ParityResults) -> str:
     return text + f"; {sum(r.walls.values()) / 3600:.1f} h of training in all."
 
 
-def family_text(r: ParityResults, ran, base) -> str:
-    """The readings' p-values as one family: which shifts survive Holm's correction."""
-    ps = [rank_sum_p(r.airtimes(r.variations[v.key]), base) for v in ran]
-    shown = [v.key for v, p in zip(ran, ps, strict=True) if p < SIGNIFICANCE]
-    kept = [v.key for v, ok in zip(ran, holm(ps, SIGNIFICANCE), strict=True) if ok]
+def p_values(r: ParityResults, ran, base) -> dict[str, float]:
+    """Each reading's rank-sum p against the baseline airtimes ``base``, by Variation.key
+    (computed once: an exact p enumerates every split, 184,756 of them for 10 seeds against 10)."""
+    return {v.key: rank_sum_p(r.airtimes(r.variations[v.key]), base) for v in ran}
+
+
+def family_text(ran, ps: dict[str, float]) -> str:
+    """The readings' p-values (``p_values``) as one family: which shifts survive Holm's
+    correction; "" for fewer than two readings (no family)."""
     if len(ran) < 2:
         return ""
+    shown = [v.key for v in ran if ps[v.key] < SIGNIFICANCE]
+    kept = [v.key for v, ok in zip(ran, holm([ps[v.key] for v in ran], SIGNIFICANCE),
+                                   strict=True) if ok]
     text = (f"Taken together the {len(ran)} readings are {len(ran)} tests, so a p below "
             f"{SIGNIFICANCE:g} in one of them can come by chance: at a family-wise "
             f"{SIGNIFICANCE:g} (Holm's step-down test) the smallest p must be below "
@@ -201,12 +210,11 @@ def family_text(r: ParityResults, ran, base) -> str:
                    f"{names} survive{'s' if len(kept) == 1 else ''} it.")
 
 
-def _kept(r: ParityResults, ran, base) -> str:
+def _kept(r: ParityResults, ran, base, ps: dict[str, float]) -> str:
     """Which readings replace a paper default: one at least as faithful to the text that
-    flies longer, its shift surviving Holm's correction over all the readings; none
-    otherwise."""
-    survive = holm([rank_sum_p(r.airtimes(r.variations[v.key]), base) for v in ran],
-                   SIGNIFICANCE)
+    flies longer, its shift (``p_values``) surviving Holm's correction over all the readings;
+    none otherwise."""
+    survive = holm([ps[v.key] for v in ran], SIGNIFICANCE)
     better = [v for v, ok in zip(ran, survive, strict=True) if v.as_faithful and ok
               and np.median(r.airtimes(r.variations[v.key])) > np.median(base)]
     if better:
