@@ -24,6 +24,12 @@ on average, a hover at ~0).
 
 ``--quick`` shortens every flight to a fifth (a smoke run, not the targets). Prints one JSON
 object; the speed limit of ``tombo fly`` is lifted (``max_speed`` is not checked here).
+
+    .venv/bin/python bench/pilot_targets.py --table targets0.json targets1.json ...
+
+prints the markdown table of those results (one column per file, in the order given): each
+cell the airtime, the path RMS (horizontal / altitude RMS), "met" or "missed" against the
+issue's target (``TARGETS``), and the count of files that meet each target.
 """
 
 from __future__ import annotations
@@ -50,6 +56,68 @@ def _wind(speed: float, gust: float = 0.0, at: float = 100.0) -> WindConfig:
     return WindConfig(steady=steady, turbulence="wind" if speed else "none", gusts=gusts)
 
 
+# issue 20's targets per test: (what it asks, the check on one test's result); a flight must
+# also stay up the whole test
+TARGETS = {
+    "eight": ("path RMS <= 0.5 m, 0 % upside down",
+              lambda r: r["path_rmse_m"] <= 0.5 and r["upside_down_fraction"] == 0.0),
+    "helix": ("path RMS <= 0.5 m, 0 % upside down",
+              lambda r: r["path_rmse_m"] <= 0.5 and r["upside_down_fraction"] == 0.0),
+    "eight_wind": ("path RMS <= 1 m", lambda r: r["path_rmse_m"] <= 1.0),
+    "station_wind": ("horizontal RMS <= 1 m, altitude RMS <= 0.3 m",
+                     lambda r: r["horizontal_rmse_m"] <= 1.0 and r["altitude_rmse_m"] <= 0.3),
+    "hover": ("horizontal RMS <= 0.3 m", lambda r: r["horizontal_rmse_m"] <= 0.3),
+}
+LABELS = {"eight": "figure of eight 8 x 4 m, 1 m/s, 60 s", "helix": "climbing helix, 60 s",
+          "eight_wind": "the eight in a 2 m/s wind (unseen direction), its turbulence",
+          "station_wind": "station keeping 300 s, 3 m/s wind, its turbulence, 3 m/s gust",
+          "hover": "still-air hover 300 s"}
+
+
+def met(name: str, r: dict) -> bool | None:
+    """Whether one test's result ``r`` meets its target (None: the test has none)."""
+    if name not in TARGETS:
+        return None
+    return r["airtime_s"] >= r["duration_s"] - 1e-6 and TARGETS[name][1](r)
+
+
+def table(files: list[str]) -> str:
+    """The markdown table of the results in ``files`` (module docstring)."""
+    results = []
+    for f in files:
+        with open(f) as fh:
+            results.append(json.load(fh)["tests"])
+    order = [name for name, _, _ in tests(1.0)]  # the tests' own order, then any others
+    seen = dict.fromkeys(n for r in results for n in r)
+    names = [n for n in order if n in seen] + [n for n in seen if n not in order]
+    head = ["test", "target", *[f"`{f}`" for f in files], "met"]
+    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for name in names:
+        cells, count, ran = [], 0, 0
+        for r in results:
+            if name not in r:
+                cells.append("")
+                continue
+            x, ok = r[name], met(name, r[name])
+            ran += 1
+            count += bool(ok)
+            verdict = "" if ok is None else (", met" if ok else ", missed")
+            cells.append(f"{x['airtime_s']:.1f} s, {x['path_rmse_m']:.2f} m "
+                         f"({x['horizontal_rmse_m']:.2f} / {x['altitude_rmse_m']:.3f}){verdict}")
+        label = LABELS.get(name, name.replace("_", ", ").replace("straight, ", "straight, level, ")
+                           + (" m/s, 20 s" if name.startswith("straight") else ""))
+        target = TARGETS[name][0] if name in TARGETS else ""
+        lines.append("| " + " | ".join([label, target, *cells,
+                                        f"{count} of {ran}" if name in TARGETS else ""]) + " |")
+    lines.append("| commands at a limit, fewest-most of the tests | | " + " | ".join(
+        "{:.0%}-{:.0%}".format(min(x["command_limit_fraction"] for x in r.values()),
+                               max(x["command_limit_fraction"] for x in r.values()))
+        for r in results) + " | |")
+    lines.append("| heading rate in the hover [rad/s] | | " + " | ".join(
+        f"{r['hover']['heading_rate']:.1f}" if "hover" in r else "" for r in results) + " | |")
+    return "\n".join(lines)
+
+
 def tests(scale: float):
     still = WindConfig()
     hold = 300.0 * scale
@@ -65,11 +133,18 @@ def tests(scale: float):
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("pilot")
+    parser.add_argument("pilot", nargs="?")
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--only", default="", help="comma-separated test names")
     parser.add_argument("--out", default=None)
+    parser.add_argument("--table", nargs="+", metavar="JSON", default=None,
+                        help="print the markdown table of these results instead")
     args = parser.parse_args()
+    if args.table:
+        print(table(args.table))
+        return 0
+    if not args.pilot:
+        parser.error("give a pilot (a run directory or controller file), or --table JSON ...")
     ready = pilot.prepare(args.pilot)
     only = {s for s in args.only.split(",") if s}
     results = {"pilot": args.pilot, "flown_as": ready.how, "seed": SEED, "tests": {}}

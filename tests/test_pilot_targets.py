@@ -1,0 +1,51 @@
+"""bench/pilot_targets.py's verdicts: issue 20's thresholds, applied to hand-made results."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+spec = importlib.util.spec_from_file_location(
+    "pilot_targets", Path(__file__).parent.parent / "bench" / "pilot_targets.py")
+pt = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(pt)
+
+
+def result(**kw):
+    r = {"airtime_s": 60.0, "duration_s": 60.0, "path_rmse_m": 0.4, "horizontal_rmse_m": 0.4,
+         "altitude_rmse_m": 0.1, "upside_down_fraction": 0.0, "command_limit_fraction": 0.1,
+         "heading_rate": 0.5}
+    return {**r, **kw}
+
+
+def test_the_path_targets_are_the_issues():
+    assert pt.met("eight", result(path_rmse_m=0.5))
+    assert not pt.met("eight", result(path_rmse_m=0.501))
+    assert not pt.met("helix", result(upside_down_fraction=0.001))  # 0 % upside down
+    assert not pt.met("eight", result(airtime_s=59.0))  # it fell before the end
+    assert pt.met("eight_wind", result(path_rmse_m=1.0))
+    assert not pt.met("eight_wind", result(path_rmse_m=1.01))
+    assert pt.met("straight_1", result()) is None  # reported, no target
+
+
+def test_the_hold_targets_are_the_issues():
+    hold = {"airtime_s": 300.0, "duration_s": 300.0}
+    assert pt.met("station_wind", result(**hold, horizontal_rmse_m=1.0, altitude_rmse_m=0.3))
+    assert not pt.met("station_wind", result(**hold, horizontal_rmse_m=0.5,
+                                             altitude_rmse_m=0.31))
+    assert pt.met("hover", result(**hold, horizontal_rmse_m=0.3))
+    assert not pt.met("hover", result(**hold, horizontal_rmse_m=0.31))
+
+
+def test_the_table_counts_the_seeds_that_meet_each_target(tmp_path):
+    files = []
+    for i, rmse in enumerate((0.3, 0.7, 0.45)):
+        f = tmp_path / f"t{i}.json"
+        f.write_text(json.dumps({"tests": {"eight": result(path_rmse_m=rmse),
+                                           "hover": result(horizontal_rmse_m=0.2,
+                                                           heading_rate=2.0)}}))
+        files.append(str(f))
+    text = pt.table(files)
+    eight = next(line for line in text.splitlines() if line.startswith("| figure of eight"))
+    assert eight.count(", met") == 2 and eight.count(", missed") == 1
+    assert eight.endswith("| 2 of 3 |")
+    assert "| heading rate in the hover [rad/s] | | 2.0 | 2.0 | 2.0 | |" in text
