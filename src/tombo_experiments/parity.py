@@ -69,8 +69,9 @@ class Variation:
 # first (enough for a rank-sum test to show a large shift alone); then C_D, whose 3 seeds
 # reached ~90 s twice, over all 10 of the baseline's, and the three whose 3 seeds each showed a
 # shift alone over 5 (enough for the shift to survive Holm's correction: 2 / C(15, 5) = 0.0007);
-# last, over 5 too, the clipped outputs (as faithful, longer at p 0.049 alone) and the binary
-# tournament (one of its 3 flew the whole test).
+# then, over 5 too, the clipped outputs (as faithful, longer at p 0.049 alone) and the binary
+# tournament (one of its 3 flew the whole test); then the clipped outputs over all 10 (2 of its
+# 5 reached ~90 s); the rest to 10 as the budget allows.
 VARIATIONS = (
     Variation("cd2", {"air.cd": 2.0}, "drag coefficient C_D (Eq. 1 names it, gives no value)",
               "1.2: a square flat plate broadside to the flow (1.17-1.28)",
@@ -117,7 +118,7 @@ VARIATIONS = (
     Variation("clipped-outputs", {"network.output_activation": "clipped"},
               "the output activation", "logistic, mapped linearly onto each command's range",
               "clipped: linear output units (the sigmoid's slope at zero) clipped to the range, "
-              "as a servo clamps a linear command", True, 5),
+              "as a servo clamps a linear command", True, 10),
 )
 
 
