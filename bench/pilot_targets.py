@@ -63,7 +63,9 @@ TARGETS = {
               lambda r: r["path_rmse_m"] <= 0.5 and r["upside_down_fraction"] == 0.0),
     "helix": ("path RMS <= 0.5 m, 0 % upside down",
               lambda r: r["path_rmse_m"] <= 0.5 and r["upside_down_fraction"] == 0.0),
-    "eight_wind": ("path RMS <= 1 m", lambda r: r["path_rmse_m"] <= 1.0),
+    # "the same in a 2 m/s wind": the eight's 0 % upside down with a path RMS of 1 m
+    "eight_wind": ("path RMS <= 1 m, 0 % upside down",
+                   lambda r: r["path_rmse_m"] <= 1.0 and r["upside_down_fraction"] == 0.0),
     "station_wind": ("horizontal RMS <= 1 m, altitude RMS <= 0.3 m",
                      lambda r: r["horizontal_rmse_m"] <= 1.0 and r["altitude_rmse_m"] <= 0.3),
     "hover": ("horizontal RMS <= 0.3 m", lambda r: r["horizontal_rmse_m"] <= 0.3),

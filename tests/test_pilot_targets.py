@@ -24,6 +24,7 @@ def test_the_path_targets_are_the_issues():
     assert not pt.met("eight", result(airtime_s=59.0))  # it fell before the end
     assert pt.met("eight_wind", result(path_rmse_m=1.0))
     assert not pt.met("eight_wind", result(path_rmse_m=1.01))
+    assert not pt.met("eight_wind", result(path_rmse_m=0.9, upside_down_fraction=0.01))
     assert pt.met("straight_1", result()) is None  # reported, no target
 
 
