@@ -221,17 +221,9 @@ def test_the_example_pilot_config_loads_on_the_pilot_preset():
 def test_the_still_air_pilot_config_is_the_hover_one_without_wind_and_with_moving_legs():
     # examples/pilot_still_air.toml (docs/flight-paths.md): pilot_from_hover.toml with the
     # winds off and every random leg moving, nothing else changed
-    root = Path(__file__).resolve().parents[1] / "examples"
-    still = cfg.load(preset="pilot", path=root / "pilot_still_air.toml")
-    hover = cfg.load(preset="pilot", path=root / "pilot_from_hover.toml")
-
-    def flat(d, prefix=""):
-        out = {}
-        for k, v in d.items():
-            out.update(flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k: v})
-        return out
-
-    a, b = flat(still), flat(hover)
+    still = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_still_air.toml")
+    hover = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_from_hover.toml")
+    a, b = _flat(still), _flat(hover)
     changed = {k for k in a.keys() | b.keys() if a.get(k) != b.get(k)}
     assert changed == {"curriculum.wind_from", "curriculum.ramp_generations",
                        "wind.random_speed", "wind.random_gust", "wind.turbulence",
