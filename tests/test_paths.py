@@ -249,6 +249,48 @@ def test_random_paths_start_at_rest_and_keep_their_speeds():
         assert np.all(v <= np.hypot(1.5, 0.3) + 1e-9) and np.all(v >= 0.5 - 1e-9)
 
 
+def test_an_arc_leg_is_the_circle_its_turn_rate_and_speed_make():
+    # a quarter turn at 1 m/s over pi s: radius v / w = 2 m about (0, 2), ending at (2, 2)
+    s = np.linspace(0.0, np.pi, 9)[1:]
+    steps = paths._arc(0.0, np.pi / 2, 1.0, 0.2, np.pi, s)
+    pos = np.cumsum(steps, axis=0)
+    np.testing.assert_allclose(pos[-1], [2.0, 2.0, 0.2 * np.pi], atol=1e-12)
+    np.testing.assert_allclose(np.hypot(pos[:, 0], pos[:, 1] - 2.0), 2.0, atol=1e-12)
+    np.testing.assert_allclose(pos[:, 2], 0.2 * s, atol=1e-12)
+    # the chords of 8 points: 2 R sin(theta / 2) each, theta = pi / 16
+    np.testing.assert_allclose(np.hypot(steps[:, 0], steps[:, 1]), 4.0 * np.sin(np.pi / 32))
+    straight = paths._arc(0.3, 0.3, 1.5, 0.0, 2.0, np.array([1.0, 2.0]))
+    np.testing.assert_allclose(straight, [[1.5 * np.cos(0.3), 1.5 * np.sin(0.3), 0.0]] * 2)
+
+
+def test_arc_paths_turn_steadily_and_hover_legs_hold_their_point():
+    rng = np.random.default_rng(5)
+    turn = np.pi / 2
+    for p in paths.random_paths(rng, 10, 30.0, (0.0, 0.0, 10.0), speed=(0.5, 1.5), turn=turn,
+                                arcs=True):
+        assert p.duration >= 30.0
+        dt = np.diff(p.t)[1:]
+        assert np.all(dt <= paths.ARC_DT + 1e-12)
+        # the heading between successive chords turns by at most the fastest arc's rate (a
+        # leg's whole turn over its shortest length, 2 s) times the chords' times: no corners
+        d = np.diff(p.points[1:, :2], axis=0)
+        yaw = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+        assert np.all(np.abs(np.diff(yaw)) <= turn / 2.0 * paths.ARC_DT + 1e-9)
+        v = p.speeds()[1:]
+        assert np.all(v <= np.hypot(1.5, 0.3) + 1e-9)
+    start = np.array([1.0, 2.0, 10.0])
+    held = paths.random_paths(np.random.default_rng(6), 3, 20.0, start, hover=1.0, arcs=True)
+    for p in held:  # every leg a hover: the start point throughout
+        np.testing.assert_array_equal(p.points, np.broadcast_to(start, p.points.shape))
+    legs = np.concatenate([p.speeds()[1:] for p in paths.random_paths(
+        np.random.default_rng(7), 40, 60.0, start, speed=(0.5, 1.5), hover=0.25)])
+    still = np.mean(legs == 0.0)  # ~680 legs: the share within 5 binomial sigmas of 0.25
+    assert abs(still - 0.25) < 5 * np.sqrt(0.25 * 0.75 / len(legs)), (still, len(legs))
+    assert np.all(legs[legs > 0] >= 0.5 - 1e-9)
+    with pytest.raises(ValueError, match="path_hover"):
+        make("path", path_hover=1.5)
+
+
 def test_the_pilot_preset_draws_a_path_from_each_flight_start():
     config = cfg.load("pilot")
     model = build_model(cfg.model_config(config))

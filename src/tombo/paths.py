@@ -247,14 +247,21 @@ class Guide:
 def random_paths(rng: np.random.Generator, n: int, seconds: float, start, *,
                  speed: tuple[float, float] = (0.0, 1.0), climb: float = 0.3,
                  leg_seconds: tuple[float, float] = (2.0, 5.0),
-                 turn: float = np.pi, settle: float = 1.0) -> list[FlightPath]:
+                 turn: float = np.pi, settle: float = 1.0, hover: float = 0.0,
+                 arcs: bool = False) -> list[FlightPath]:
     """``n`` random waypoint sequences from ``start`` (x, y, z) [m], each ``seconds`` long
     (training under variation, the ``pilot`` preset): legs of uniform random length in
     ``leg_seconds``, each at a speed uniform in ``speed`` [m/s] along a heading that turns by
     up to +-``turn`` rad from the last leg's (the first leg's heading uniform), climbing or
     sinking at a rate uniform in +-``climb`` m/s, after ``settle`` s at the start (the path
     holds the start point, then speeds up smoothly; a leg of speed 0 is a hover at a point).
-    Interpolated as any path (module docstring)."""
+    Interpolated as any path (module docstring).
+
+    ``hover``: the chance that a leg holds its start point instead (speed and climb 0, the
+    heading kept for the next leg). ``arcs``: each leg's heading turns at a steady rate from
+    the last leg's to its own (a circular arc, sampled every ``ARC_DT`` s or finer) instead of
+    a straight chord with a corner at each end: the paths then hold turns as a helix does.
+    With both off the draws are those of the corners alone (the same paths)."""
     lo, hi = leg_seconds
     out = []
     for _ in range(n):
@@ -262,14 +269,43 @@ def random_paths(rng: np.random.Generator, n: int, seconds: float, start, *,
         t, p = ([0.0, settle], [p0, p0]) if settle > 0 else ([0.0], [p0])
         yaw = rng.uniform(-np.pi, np.pi)
         while t[-1] < seconds:
+            held = hover > 0.0 and rng.uniform() < hover
             leg = rng.uniform(lo, hi)
-            yaw += rng.uniform(-turn, turn)
+            last, yaw = yaw, yaw + rng.uniform(-turn, turn)
             v = rng.uniform(*speed)
-            step = np.array([v * np.cos(yaw), v * np.sin(yaw), rng.uniform(-climb, climb)]) * leg
+            rate = rng.uniform(-climb, climb)
+            if held:
+                yaw, v, rate = last, 0.0, 0.0
+            if arcs and not held:
+                s = np.linspace(0.0, leg, max(1, int(np.ceil(leg / ARC_DT))) + 1)[1:]
+                for ds, step in zip(np.diff(np.r_[0.0, s]), _arc(last, yaw, v, rate, leg, s),
+                                    strict=True):
+                    t.append(t[-1] + ds)
+                    p.append(p[-1] + step)
+                continue
+            step = np.array([v * np.cos(yaw), v * np.sin(yaw), rate]) * leg
             t.append(t[-1] + leg)
             p.append(p[-1] + step)
         out.append(FlightPath(np.array(t), np.array(p), "random path"))
     return out
+
+
+ARC_DT = 0.5  # [s] an arc leg's points at most this far apart (a turn of <= 0.4 rad between)
+
+
+def _arc(yaw0: float, yaw1: float, v: float, climb: float, leg: float,
+         s: np.ndarray) -> np.ndarray:
+    """The steps (len(s), 3) [m] between successive points at times ``s`` (increasing, the
+    last ``leg``) of a leg that turns at a steady rate from heading ``yaw0`` to ``yaw1`` [rad]
+    at ``v`` m/s, climbing at ``climb`` m/s: the exact circular arc."""
+    w = (yaw1 - yaw0) / leg
+    h = yaw0 + w * np.r_[0.0, s]
+    if abs(w) * leg < 1e-9:  # straight
+        x, y = v * np.cos(yaw0) * np.r_[0.0, s], v * np.sin(yaw0) * np.r_[0.0, s]
+    else:
+        x, y = v / w * (np.sin(h) - np.sin(yaw0)), -v / w * (np.cos(h) - np.cos(yaw0))
+    pos = np.stack([x, y, climb * np.r_[0.0, s]], axis=1)
+    return np.diff(pos, axis=0)
 
 
 def straight(start, speed: float, heading: float, seconds: float, climb: float = 0.0,

@@ -30,7 +30,8 @@ search that starts from a hover has a slope towards moving at all.
 
 The paths a training flies are the task's to draw (``paths``): the ``path`` task draws random
 waypoint sequences (``tombo.paths.random_paths``: legs of random length, speed in
-``path_speed``, turns up to +-``path_turn``, climbs up to +-``path_climb``), the ``forward``
+``path_speed``, turns up to +-``path_turn`` at corners or along arcs (``path_arcs``), climbs up
+to +-``path_climb``, a share ``path_hover`` of the legs holding their point), the ``forward``
 task straight paths at ``forward_speed`` along ``forward_heading`` (degrees from world x towards
 y), climbing at ``forward_climb``: forward flight at a commanded speed and heading. A turn is a
 path. Every path starts at the flight's start point. Its controllers want the path observations
@@ -74,6 +75,11 @@ class PathTask(AltitudeTask):
     """path: each leg's length [s], uniform in [low, high]."""
     path_turn: float = 180.0
     """path: each leg turns from the last by up to +- this [deg] (the first heading uniform)."""
+    path_hover: float = 0.0
+    """path: the chance that a leg holds its point (a hover leg; 0: none)."""
+    path_arcs: bool = False
+    """path: each leg turns steadily from the last leg's heading to its own (an arc); false:
+    straight legs with a corner between."""
     w_velocity: float = 0.0
     """path: the weight of the velocity term (the path's velocity matched; 0: off)."""
     velocity_scale: float = 0.5
@@ -90,6 +96,8 @@ class PathTask(AltitudeTask):
                 raise ValueError(f"task {name} must be [low, high] with 0 <= low <= high "
                                  f"(and high > 0 for path_legs), got {getattr(self, name)}")
             object.__setattr__(self, name, (float(value[0]), float(value[1])))
+        if not 0.0 <= self.path_hover <= 1.0:
+            raise ValueError(f"task path_hover must be in [0, 1], got {self.path_hover}")
         for name in ("path_climb", "path_turn", "w_velocity"):
             if getattr(self, name) < 0:
                 raise ValueError(f"task {name} must be >= 0, got {getattr(self, name)}")
@@ -112,7 +120,8 @@ class PathTask(AltitudeTask):
         """One random path per start point (n, 3), ``seconds`` long."""
         return [paths.random_paths(rng, 1, seconds, s, speed=self.path_speed,
                                    climb=self.path_climb, leg_seconds=self.path_legs,
-                                   turn=np.radians(self.path_turn))[0] for s in starts]
+                                   turn=np.radians(self.path_turn), hover=self.path_hover,
+                                   arcs=bool(self.path_arcs))[0] for s in starts]
 
     def points(self, result) -> np.ndarray:
         """The point at each step's end (P, T, 3): the path's (``sim.Result.target``); for a
