@@ -42,6 +42,7 @@ import time
 import numpy as np
 
 from tombo import paths, pilot
+from tombo.io import write_text
 from tombo.wind import Gust, WindConfig
 from tombo_experiments.dragonfly import heading_rate
 
@@ -70,10 +71,10 @@ TARGETS = {
                      lambda r: r["horizontal_rmse_m"] <= 1.0 and r["altitude_rmse_m"] <= 0.3),
     "hover": ("horizontal RMS <= 0.3 m", lambda r: r["horizontal_rmse_m"] <= 0.3),
 }
-LABELS = {"eight": "figure of eight 8 x 4 m, 1 m/s, 60 s", "helix": "climbing helix, 60 s",
-          "eight_wind": "the eight in a 2 m/s wind (unseen direction), its turbulence",
-          "station_wind": "station keeping 300 s, 3 m/s wind, its turbulence, 3 m/s gust",
-          "hover": "still-air hover 300 s"}
+LABELS = {"eight": "figure of eight 8 x 4 m, 1 m/s, {s} s", "helix": "climbing helix, {s} s",
+          "eight_wind": "the eight in a 2 m/s wind (unseen direction), its turbulence, {s} s",
+          "station_wind": "station keeping {s} s, 3 m/s wind, its turbulence, 3 m/s gust",
+          "hover": "still-air hover {s} s"}  # {s}: the tests' durations, as flown (--quick)
 
 
 def met(name: str, r: dict) -> bool | None:
@@ -107,7 +108,9 @@ def table(files: list[str]) -> str:
             cells.append(f"{x['airtime_s']:.1f} s, {x['path_rmse_m']:.2f} m "
                          f"({x['horizontal_rmse_m']:.2f} / {x['altitude_rmse_m']:.3f}){verdict}")
         label = LABELS.get(name, name.replace("_", ", ").replace("straight, ", "straight, level, ")
-                           + (" m/s, 20 s" if name.startswith("straight") else ""))
+                           + (" m/s, {s} s" if name.startswith("straight") else "")).format(
+            s="/".join(f"{d:g}" for d in sorted({r[name]["duration_s"] for r in results
+                                                  if name in r})))
         target = TARGETS[name][0] if name in TARGETS else ""
         lines.append("| " + " | ".join([label, target, *cells,
                                         f"{count} of {ran}" if name in TARGETS else ""]) + " |")
@@ -166,8 +169,7 @@ def main() -> int:
     text = json.dumps(results, indent=2)
     print(text)
     if args.out:
-        with open(args.out, "w") as f:
-            f.write(text + "\n")
+        write_text(args.out, text + "\n")
     return 0
 
 

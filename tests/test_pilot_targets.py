@@ -50,3 +50,8 @@ def test_the_table_counts_the_seeds_that_meet_each_target(tmp_path):
     assert eight.count(", met") == 2 and eight.count(", missed") == 1
     assert eight.endswith("| 2 of 3 |")
     assert "| heading rate in the hover [rad/s] | | 2.0 | 2.0 | 2.0 | |" in text
+    assert eight.startswith("| figure of eight 8 x 4 m, 1 m/s, 60 s |")
+    assert "| still-air hover 60 s |" in text  # the durations flown, not the full tests'
+    short = tmp_path / "quick.json"
+    short.write_text(json.dumps({"tests": {"straight_1": result(duration_s=4.0)}}))
+    assert pt.table([str(short)]).splitlines()[2].startswith("| straight, level, 1 m/s, 4 s |")
