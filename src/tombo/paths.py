@@ -290,7 +290,8 @@ def random_paths(rng: np.random.Generator, n: int, seconds: float, start, *,
     return out
 
 
-ARC_DT = 0.5  # [s] an arc leg's points at most this far apart (a turn of <= 0.4 rad between)
+ARC_DT = 0.5  # [s] an arc leg's points at most this far apart (the pilot preset's turns of
+# <= 90 degrees over legs of >= 2 s: <= 0.4 rad between points)
 
 
 def _arc(yaw0: float, yaw1: float, v: float, climb: float, leg: float,
