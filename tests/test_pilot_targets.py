@@ -4,6 +4,10 @@ import importlib.util
 import json
 from pathlib import Path
 
+import numpy as np
+
+from tombo import paths
+
 spec = importlib.util.spec_from_file_location(
     "pilot_targets", Path(__file__).parent.parent / "bench" / "pilot_targets.py")
 pt = importlib.util.module_from_spec(spec)
@@ -55,3 +59,31 @@ def test_the_table_counts_the_seeds_that_meet_each_target(tmp_path):
     short = tmp_path / "quick.json"
     short.write_text(json.dumps({"tests": {"straight_1": result(duration_s=4.0)}}))
     assert pt.table([str(short)]).splitlines()[2].startswith("| straight, level, 1 m/s, 4 s |")
+
+
+lag_spec = importlib.util.spec_from_file_location(
+    "path_lag", Path(__file__).parent.parent / "bench" / "path_lag.py")
+pl = importlib.util.module_from_spec(lag_spec)
+lag_spec.loader.exec_module(pl)
+
+
+def test_the_track_errors_split_the_offset_along_across_and_up():
+    # a straight path along +x at 1 m/s; the flyer 0.5 s behind, 0.2 m to its left, 0.1 m up
+    t = np.linspace(0.0, 10.0, 11)
+    point = np.stack([t, np.zeros_like(t), np.full_like(t, 10.0)], axis=1)
+    velocity = np.tile([1.0, 0.0, 0.0], (len(t), 1))
+    flyer = point + [-0.5, 0.2, 0.1]
+    np.testing.assert_allclose(pl.track_errors(flyer, point, velocity),
+                               np.tile([[-0.5], [0.2], [0.1]], (1, len(t))), atol=1e-12)
+    # the helix, turning left at radius 2 m: a flyer at the same angle on a 1.8 m circle is
+    # 0.2 m inside (left), not behind
+    h = paths.helix()
+    point, velocity = h.at(t[1:])  # (at t = 0 its tangent is the first segment's chord)
+    inside = point * [0.9, 0.9, 1.0]
+    along, cross, up = pl.track_errors(inside, point, velocity)
+    np.testing.assert_allclose(along, 0.0, atol=1e-9)
+    np.testing.assert_allclose(cross, 0.2, atol=1e-9)
+    np.testing.assert_allclose(up, 0.0, atol=1e-12)
+    # a path that stands still has no way to be behind on
+    still = pl.track_errors(np.ones((2, 3)), np.zeros((2, 3)), np.zeros((2, 3)))
+    assert np.isnan(still[:2]).all() and np.array_equal(still[2], [1.0, 1.0])

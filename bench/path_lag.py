@@ -1,0 +1,87 @@
+"""Where a pilot is off its path: behind or ahead, to the side, above or below.
+
+    .venv/bin/python bench/path_lag.py runs/pilot-seed0 [runs/pilot-seed1 ...] [--out FILE.json]
+
+Flies each pilot on ``bench/pilot_targets.py``'s still-air path tests (the figure of eight and
+the climbing helix; its held-out seed and random drag) and splits the distance from the path's
+point at each recorded frame after the first ``SETTLE`` seconds into three parts
+(``track_errors``): along the path's horizontal velocity (negative: behind the point, a lag),
+across it (positive: to the left of the way, so inside a turn to the left such as the
+helix's) and vertical (positive: above). Prints one line per pilot and test, each part's mean
+and standard deviation [m], and the lag in seconds (the mean along-track offset over the
+path's speed); ``--out`` writes them as JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from pilot_targets import SEED  # noqa: E402
+from tombo import paths, pilot  # noqa: E402
+from tombo.io import write_text  # noqa: E402
+from tombo.wind import WindConfig  # noqa: E402
+
+SETTLE = 5.0  # [s] the start (from rest at the first point) left out
+TESTS = {"eight": paths.figure_eight, "helix": paths.helix}
+
+
+def track_errors(position: np.ndarray, point: np.ndarray, velocity: np.ndarray):
+    """``position - point`` (N, 3) split into along-track, cross-track (left positive) and
+    vertical parts, (3, N), by the path's horizontal velocity (N, 3) at each point; where the
+    path stands still (no horizontal velocity) the along and cross parts are NaN."""
+    e = np.asarray(position, dtype=np.float64) - point
+    v = np.asarray(velocity, dtype=np.float64)[:, :2]
+    speed = np.linalg.norm(v, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        tangent = v / speed[:, None]
+    left = np.stack([-tangent[:, 1], tangent[:, 0]], axis=1)
+    return np.stack([(e[:, :2] * tangent).sum(1), (e[:, :2] * left).sum(1), e[:, 2]])
+
+
+def measure(source) -> dict:
+    """Each test's along / cross / vertical mean and sd [m] and the lag [s] for one pilot."""
+    ready = pilot.prepare(source)
+    out = {}
+    for name, make in TESTS.items():
+        path = make(seconds=60.0)
+        report, traj = pilot.fly(ready, path, seed=SEED, wind=WindConfig(), frame_dt=0.02)
+        keep = (traj.time > SETTLE) & (traj.time <= report["airtime_s"])
+        point, velocity = path.at(traj.time[keep])
+        parts = track_errors(traj.qpos[keep, :3], point, velocity)
+        speed = float(np.median(np.linalg.norm(velocity[:, :2], axis=1)))
+        out[name] = {"path_rmse_m": round(report["path_rmse_m"], 4),
+                     **{f"{k}_mean_m": round(float(np.nanmean(x)), 4)
+                        for k, x in zip(("along", "cross", "vertical"), parts, strict=True)},
+                     **{f"{k}_sd_m": round(float(np.nanstd(x)), 4)
+                        for k, x in zip(("along", "cross", "vertical"), parts, strict=True)},
+                     "lag_s": round(-float(np.nanmean(parts[0])) / speed, 3)}
+    return out
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("pilots", nargs="+")
+    parser.add_argument("--out", default=None)
+    args = parser.parse_args()
+    results = {}
+    for source in args.pilots:
+        results[source] = measure(source)
+        for name, r in results[source].items():
+            print(f"{source} {name}: path RMS {r['path_rmse_m']:.2f} m; along "
+                  f"{r['along_mean_m']:+.2f} (sd {r['along_sd_m']:.2f}), cross "
+                  f"{r['cross_mean_m']:+.2f} ({r['cross_sd_m']:.2f}), vertical "
+                  f"{r['vertical_mean_m']:+.2f} ({r['vertical_sd_m']:.2f}) m; lag "
+                  f"{r['lag_s']:.2f} s", flush=True)
+    if args.out:
+        write_text(args.out, json.dumps(results, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
