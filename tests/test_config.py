@@ -231,3 +231,13 @@ def test_the_still_air_pilot_config_is_the_hover_one_without_wind_and_with_movin
     assert tuple(still["wind"]["random_speed"]) == (0.0, 0.0)
     assert still["wind"]["turbulence"] == "none" and still["wind"]["random_gust"] == 0.0
     assert tuple(still["task"]["path_speed"]) == (0.5, 1.5)
+
+
+def test_the_hover_legs_pilot_config_is_the_still_air_one_with_hover_legs():
+    # examples/pilot_hover_legs.toml (docs/flight-paths.md): pilot_still_air.toml with a
+    # quarter of the random legs hovering, nothing else changed
+    legs = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_hover_legs.toml")
+    still = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_still_air.toml")
+    a, b = _flat(legs), _flat(still)
+    assert {k for k in a.keys() | b.keys() if a.get(k) != b.get(k)} == {"task.path_hover"}
+    assert legs["task"]["path_hover"] == 0.25 and still["task"]["path_hover"] == 0.0
