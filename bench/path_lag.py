@@ -22,13 +22,12 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from pilot_targets import SEED  # noqa: E402
-from tombo import paths, pilot  # noqa: E402
+from pilot_targets import SEED, tests  # noqa: E402
+from tombo import pilot  # noqa: E402
 from tombo.io import write_text  # noqa: E402
-from tombo.wind import WindConfig  # noqa: E402
 
 SETTLE = 5.0  # [s] the start (from rest at the first point) left out
-TESTS = {"eight": paths.figure_eight, "helix": paths.helix}
+TESTS = ("eight", "helix")  # pilot_targets.tests' still-air paths, as flown there
 
 
 def track_errors(position: np.ndarray, point: np.ndarray, velocity: np.ndarray):
@@ -48,9 +47,10 @@ def measure(source) -> dict:
     """Each test's along / cross / vertical mean and sd [m] and the lag [s] for one pilot."""
     ready = pilot.prepare(source)
     out = {}
-    for name, make in TESTS.items():
-        path = make(seconds=60.0)
-        report, traj = pilot.fly(ready, path, seed=SEED, wind=WindConfig(), frame_dt=0.02)
+    for name, path, wind in tests(1.0):
+        if name not in TESTS:
+            continue
+        report, traj = pilot.fly(ready, path, seed=SEED, wind=wind, frame_dt=0.02)
         keep = (traj.time > SETTLE) & (traj.time <= report["airtime_s"])
         point, velocity = path.at(traj.time[keep])
         parts = track_errors(traj.qpos[keep, :3], point, velocity)

@@ -108,9 +108,9 @@ def table(files: list[str]) -> str:
             cells.append(f"{x['airtime_s']:.1f} s, {x['path_rmse_m']:.2f} m "
                          f"({x['horizontal_rmse_m']:.2f} / {x['altitude_rmse_m']:.3f}){verdict}")
         label = LABELS.get(name, name.replace("_", ", ").replace("straight, ", "straight, level, ")
-                           + (" m/s, {s} s" if name.startswith("straight") else "")).format(
-            s="/".join(f"{d:g}" for d in sorted({r[name]["duration_s"] for r in results
-                                                  if name in r})))
+                           + (" m/s, {s} s" if name.startswith("straight") else ""))
+        flown = sorted({r[name]["duration_s"] for r in results if name in r})
+        label = label.format(s="/".join(f"{d:g}" for d in flown))
         target = TARGETS[name][0] if name in TARGETS else ""
         lines.append("| " + " | ".join([label, target, *cells,
                                         f"{count} of {ran}" if name in TARGETS else ""]) + " |")

@@ -300,12 +300,13 @@ def _arc(yaw0: float, yaw1: float, v: float, climb: float, leg: float,
     last ``leg``) of a leg that turns at a steady rate from heading ``yaw0`` to ``yaw1`` [rad]
     at ``v`` m/s, climbing at ``climb`` m/s: the exact circular arc."""
     w = (yaw1 - yaw0) / leg
-    h = yaw0 + w * np.r_[0.0, s]
+    u = np.r_[0.0, s]
     if abs(w) * leg < 1e-9:  # straight
-        x, y = v * np.cos(yaw0) * np.r_[0.0, s], v * np.sin(yaw0) * np.r_[0.0, s]
+        x, y = v * np.cos(yaw0) * u, v * np.sin(yaw0) * u
     else:
+        h = yaw0 + w * u
         x, y = v / w * (np.sin(h) - np.sin(yaw0)), -v / w * (np.cos(h) - np.cos(yaw0))
-    pos = np.stack([x, y, climb * np.r_[0.0, s]], axis=1)
+    pos = np.stack([x, y, climb * u], axis=1)
     return np.diff(pos, axis=0)
 
 
