@@ -24,8 +24,9 @@ DOFS = np.array([6, 8, 10, 12])
 
 def test_sizes_and_names():
     assert observations.SETS == {"seed": 9, "velocity": 16, "station": 18, "airspeed": 16,
-                                 "airspeed_station": 18, "path": 21, "airspeed_path": 21}
-    assert len(observations.NAMES) == 21
+                                 "airspeed_station": 18, "path": 21, "airspeed_path": 21,
+                                 "path_ahead": 24, "airspeed_path_ahead": 24}
+    assert len(observations.NAMES) == 24
     for name, n in observations.SETS.items():
         assert len(observations.names(name)) == n
     with pytest.raises(ValueError, match="seed, velocity, station"):

@@ -130,9 +130,16 @@ def test_figure_eight_and_helix_have_their_sizes_and_speed():
 def test_guide_samples_each_path_at_the_control_steps():
     a, b = paths.straight((0, 0, 10), 1.0, 0.0, 2.0), paths.straight((5, 0, 10), 2.0, np.pi, 2.0)
     guide = paths.Guide.sample([a, b], 0.01, 2.0)
-    np.testing.assert_allclose(guide(0.5), [[0.5, 0, 10, 1, 0, 0], [4, 0, 10, -2, 0, 0]],
-                               atol=1e-12)
+    # the point, its velocity, and the velocity observations.AHEAD (0.5 s) later
+    np.testing.assert_allclose(guide(0.5), [[0.5, 0, 10, 1, 0, 0, 1, 0, 0],
+                                            [4, 0, 10, -2, 0, 0, -2, 0, 0]], atol=1e-12)
     np.testing.assert_allclose(guide.take(np.array([1, 1]))(0.0)[:, 0], [5.0, 5.0])
+    # 0.5 s before the end the velocity ahead is the end's rest; the samples reach that far
+    assert observations.AHEAD == 0.5
+    late = guide(1.8)
+    np.testing.assert_allclose(late[:, 3:6], [[1, 0, 0], [-2, 0, 0]], atol=1e-12)
+    np.testing.assert_array_equal(late[:, 6:], 0.0)
+    assert guide.position.shape[1] * 0.01 > 2.0 + observations.AHEAD
 
 
 def _state(yaw, pos):
@@ -156,6 +163,53 @@ def test_path_observations_show_the_way_and_the_tangent_in_the_heading_frame():
     assert observations.names("airspeed_path")[11] == "forward_airspeed"
     with pytest.raises(ValueError, match=r"point and velocity \(P, 6\)"):
         observations.observe("path", qpos, qvel, np.array([6, 8, 10, 12]), target[0, :3])
+
+
+def test_the_ahead_sets_show_a_circles_velocity_turned_by_its_rate_times_ahead():
+    # a level circle of radius 2 m at 1 m/s (turn rate 0.5 rad/s): 0.5 s on, its velocity has
+    # turned by 0.25 rad; the flyer on the circle at angle phi, nose along the path's tangent
+    circle = paths.helix(radius=2.0, climb=0.0, speed=1.0, seconds=20.0)
+    dt, w, tau = 0.01, 0.5, observations.AHEAD
+    guide = paths.Guide.sample([circle], dt, 20.0)
+    for t in (3.0, 7.37, 12.0):
+        target = guide(t)
+        pos, vel = circle.at(np.array([t]))
+        yaw = np.arctan2(vel[0, 1], vel[0, 0])
+        qpos, qvel = _state(yaw, pos[0])
+        for name in ("path_ahead", "airspeed_path_ahead"):
+            obs = observations.observe(name, qpos, qvel, np.array([6, 8, 10, 12]), target)[0]
+            # the tangent along the nose; the velocity ahead turned left by w tau (the
+            # interpolated circle's speed is within 0.3 % of 1 m/s: compare angles)
+            now, ahead = obs[18:21], obs[21:24]
+            assert np.arctan2(now[1], now[0]) == pytest.approx(0.0, abs=1e-3)
+            assert np.arctan2(ahead[1], ahead[0]) == pytest.approx(w * tau, abs=1e-3)
+            np.testing.assert_allclose([np.hypot(*now[:2]), np.hypot(*ahead[:2])], 1.0,
+                                       rtol=3e-3)
+            np.testing.assert_array_equal([now[2], ahead[2]], 0.0)
+            short = observations.observe(name.replace("_ahead", ""), qpos, qvel,
+                                         np.array([6, 8, 10, 12]), target)[0]
+            np.testing.assert_array_equal(obs[:21], short)  # the path set, then three inputs
+    assert observations.names("airspeed_path_ahead")[21:] == (
+        "ahead_forward_speed", "ahead_left_speed", "ahead_climb_rate")
+    with pytest.raises(ValueError, match=r"velocity ahead \(P, 9\)"):
+        observations.observe("path_ahead", qpos, qvel, np.array([6, 8, 10, 12]), target[:, :6])
+
+
+def test_a_path_pilot_moves_onto_the_ahead_set_by_name():
+    from tombo.controllers.ann import transfer
+
+    source = NetworkSpec(observations="airspeed_path", hidden=4)
+    target = NetworkSpec(observations="airspeed_path_ahead", hidden=4)
+    genome = np.random.default_rng(1).normal(size=source.size)
+    moved = transfer(genome, source, target)
+    w_old, w_new = source.unpack(genome[None])[0], target.unpack(moved[None])[0]
+    np.testing.assert_array_equal(w_new[0, :21], w_old[0])
+    np.testing.assert_array_equal(w_new[0, 21:], 0.0)  # the inputs ahead start at zero weight
+    x = np.random.default_rng(2).normal(size=(5, 24))
+    ranges = np.ones((4, 3, 2)) * [0, 1]
+    a = MLP.from_genomes(genome[None], source, ranges)(x[:, :21])
+    b = MLP.from_genomes(moved[None], target, ranges)(x)
+    np.testing.assert_array_equal(a, b)
 
 
 def test_steering_on_a_path_set_feeds_the_path_velocity_forward():
@@ -317,5 +371,5 @@ def test_the_forward_task_flies_straight_at_its_speed_and_heading():
     start = plan.start[0][:, :3]
     at = plan.guide(5.0)
     np.testing.assert_allclose(at[:, :3], start + 5.0 * np.array([0.0, 1.2, 0.1]), atol=1e-9)
-    np.testing.assert_allclose(at[:, 3:], np.tile([0.0, 1.2, 0.1], (len(at), 1)), atol=1e-9)
+    np.testing.assert_allclose(at[:, 3:], np.tile([0.0, 1.2, 0.1] * 2, (len(at), 1)), atol=1e-9)
     assert make("forward", forward_speed=1.2, forward_climb=0.5).top_speed == pytest.approx(1.3)

@@ -323,6 +323,8 @@ def test_a_slice_of_a_request_with_a_moving_target_takes_its_paths(model):
     request = sim.Request(net, 0.02, target=guide).validated(5, model, 0.01)
     assert request.target is guide
     part = request.take(1, 3)
-    np.testing.assert_array_equal(part.target(0.01), np.concatenate([pos[1:3, 1], -pos[1:3, 1]], 1))
+    # the point and velocity at sample 1, the velocity ahead at the last sample (4 samples)
+    np.testing.assert_array_equal(part.target(0.01),
+                                  np.concatenate([pos[1:3, 1], -pos[1:3, 1], -pos[1:3, 3]], 1))
     with pytest.raises(ValueError, match="the moving target guides 5 simulations, the population"):
         sim.Request(net.take(slice(0, 3)), 0.02, target=guide).validated(3, model, 0.01)

@@ -65,6 +65,20 @@ in a steady wind the flyer must fly through the air at the wind's speed, and it 
 must null), ``airspeed_path`` the ``airspeed_station`` set with them (a hover controller trained
 on ``airspeed`` moves onto it by name).
 
+Sets ``path_ahead`` and ``airspeed_path_ahead`` (24) add where the path goes next:
+
+=====  =====================================================================================
+21, 22 the path's horizontal velocity ``AHEAD`` seconds later, in the heading frame now
+       (forward, left) [m/s]; on a turn it has turned by the path's turn rate times ``AHEAD``
+23     the path's vertical velocity ``AHEAD`` seconds later [m/s]
+=====  =====================================================================================
+
+A flyer that answers a change of the path's velocity a few tenths of a second late trails a
+turning path's point by that delay times the speed, however well it holds the path's velocity
+(docs/flight-paths.md measures the lag on the helix); the velocity ahead shows a turn before it
+comes. The guide that moves the target (``tombo.paths.Guide``) gives it beside the point and the
+velocity, (P, 9).
+
 With a ``velocity_filter`` time constant tau > 0 (``NetworkSpec``; beyond the seed), inputs
 10-15 read the body's velocities through a first-order low-pass filter of time constant tau,
 updated at every control step (``tombo.sim``: v_f += dt / (tau + dt) (v - v_f), from the start's
@@ -85,17 +99,23 @@ import numpy as np
 from tombo import wings
 
 SETS = {"seed": 9, "velocity": 16, "station": 18, "airspeed": 16, "airspeed_station": 18,
-        "path": 21, "airspeed_path": 21}
-PATH_SETS = ("path", "airspeed_path")  # the sets whose target moves along a path (P, 6)
-AIRSPEED_SETS = ("airspeed", "airspeed_station", "airspeed_path")
+        "path": 21, "airspeed_path": 21, "path_ahead": 24, "airspeed_path_ahead": 24}
+# the sets whose target moves along a path (P, 6; the ahead sets P, 9)
+PATH_SETS = ("path", "airspeed_path", "path_ahead", "airspeed_path_ahead")
+AHEAD_SETS = ("path_ahead", "airspeed_path_ahead")
+AIRSPEED_SETS = ("airspeed", "airspeed_station", "airspeed_path", "airspeed_path_ahead")
 NAMES = ("sin_roll", "cos_roll", "sin_pitch", "cos_pitch", "altitude",
          "flap_fore_left", "flap_fore_right", "flap_hind_left", "flap_hind_right",
          "altitude_error", "climb_rate", "forward_speed", "left_speed", "roll_rate",
          "pitch_rate", "yaw_rate", "target_forward", "target_left",
-         "path_forward_speed", "path_left_speed", "path_climb_rate")
+         "path_forward_speed", "path_left_speed", "path_climb_rate",
+         "ahead_forward_speed", "ahead_left_speed", "ahead_climb_rate")
 AIRSPEED_NAMES = (*NAMES[:11], "forward_airspeed", "left_airspeed", *NAMES[13:16])
 RATE_SCALE = 0.1  # s: body rates of ~10 rad/s (a tumble) become ~1
 OFFSET_CLIP = 2.0  # [m]: farther errors look 2 m (the direction still shows the way)
+# [s] how far ahead the ahead sets read the path's velocity: about the 0.2-0.6 s by which the
+# pilots trained on the path sets trail the helix's point (docs/flight-paths.md)
+AHEAD = 0.5
 
 
 def names(name: str) -> tuple[str, ...]:
@@ -167,11 +187,14 @@ def observe(name: str, qpos: np.ndarray, qvel: np.ndarray, flap_dofs: np.ndarray
     obs[:, 17] = np.clip(-s * dx + c * dy, -OFFSET_CLIP, OFFSET_CLIP)
     if n == 18:
         return obs
-    if target.shape[1] != 6:
-        raise ValueError(f"observations {name!r} need the path's point and velocity (P, 6) as "
-                         f"the target, got {target.shape}")
-    ux, uy = target[:, 3], target[:, 4]
-    obs[:, 18] = c * ux + s * uy
-    obs[:, 19] = -s * ux + c * uy
-    obs[:, 20] = target[:, 5]
+    need = 9 if n == 24 else 6
+    if target.shape[1] < need:
+        raise ValueError(f"observations {name!r} need the path's point and velocity"
+                         f"{' and its velocity ahead' if n == 24 else ''} (P, {need}) as the "
+                         f"target, got {target.shape}")
+    shown = ((18, target[:, 3:6].T), (21, target[:, 6:9].T))  # the velocity now, and ahead
+    for col, (ux, uy, uz) in shown[:2 if n == 24 else 1]:
+        obs[:, col] = c * ux + s * uy
+        obs[:, col + 1] = -s * ux + c * uy
+        obs[:, col + 2] = uz
     return obs

@@ -3,7 +3,7 @@
     path = paths.load("eight.csv", max_speed=3.0)     # or .json
     position, velocity = path.at(np.array([0.0, 0.5]))  # seconds from the path's start
     guide = paths.Guide.sample([path], dt=0.01, seconds=path.duration)
-    guide(0.5)                                        # (1, 6): the point and its velocity
+    guide(0.5)                      # (1, 9): the point, its velocity, its velocity AHEAD s on
 
 A path file is either a CSV with a header line naming the columns ``t,x,y,z`` (seconds and
 metres, world frame: z up, the ground at z = 0) and one point per line, or JSON
@@ -30,6 +30,8 @@ import json
 from pathlib import Path as FilePath
 
 import numpy as np
+
+from tombo import observations
 
 MIN_POINTS = 2
 COLUMNS = ("t", "x", "y", "z")
@@ -216,8 +218,10 @@ def load(path, max_speed: float | None = None, why: str = "") -> FlightPath:
 @dataclasses.dataclass(frozen=True)
 class Guide:
     """Each simulation's path sampled at the control steps: ``position`` and ``velocity``
-    (N, M, 3) at times ``k dt``, k = 0..M-1. Called with a time t it gives (N, 6), the point
-    and its velocity at the sample nearest t (``tombo.sim``'s moving target)."""
+    (N, M, 3) at times ``k dt``, k = 0..M-1, sampled ``observations.AHEAD`` s past the flight's
+    end. Called with a time t it gives (N, 9): the point and its velocity at the sample nearest
+    t, and the velocity ``observations.AHEAD`` s later (``tombo.sim``'s moving target; the
+    ``*_ahead`` observation sets read the last three)."""
 
     dt: float
     position: np.ndarray
@@ -225,7 +229,7 @@ class Guide:
 
     @classmethod
     def sample(cls, paths, dt: float, seconds: float) -> Guide:
-        times = np.arange(int(round(seconds / dt)) + 2) * dt
+        times = np.arange(int(round((seconds + observations.AHEAD) / dt)) + 2) * dt
         sampled = [p.at(times) for p in paths]
         return cls(float(dt), np.stack([s[0] for s in sampled]),
                    np.stack([s[1] for s in sampled]))
@@ -234,8 +238,11 @@ class Guide:
         return self.position.shape[0]
 
     def __call__(self, t: float) -> np.ndarray:
-        k = min(int(round(t / self.dt)), self.position.shape[1] - 1)
-        return np.concatenate([self.position[:, k], self.velocity[:, k]], axis=1)
+        last = self.position.shape[1] - 1
+        k = min(int(round(t / self.dt)), last)
+        ahead = min(int(round((t + observations.AHEAD) / self.dt)), last)
+        return np.concatenate([self.position[:, k], self.velocity[:, k],
+                               self.velocity[:, ahead]], axis=1)
 
     def take(self, rows: np.ndarray) -> Guide:
         """The guide of the simulations ``rows`` (repeated rows allowed)."""

@@ -172,7 +172,8 @@ class NetworkSpec:
 
 
 # the sets with the way back (inputs 16, 17); the path sets also show the path's velocity
-STEERABLE = ("airspeed_station", "station", "airspeed_path", "path")
+STEERABLE = ("airspeed_station", "station", "airspeed_path", "path", "airspeed_path_ahead",
+             "path_ahead")
 
 
 # what must match for a genome to mean the same network under another spec (transfer; the
@@ -296,7 +297,7 @@ class MLP:
         norm = np.hypot(way[:, 0], way[:, 1])
         scale = np.minimum(gain, cap / np.where(norm > 0.0, norm, 1.0))
         x[:, 11:13] -= scale[:, None] * way
-        if x.shape[1] == obs_sets.SETS["path"]:
+        if x.shape[1] >= obs_sets.SETS["path"]:
             x[:, 11:13] -= x[:, 18:20]
             x[:, 10] -= x[:, 20]
 
