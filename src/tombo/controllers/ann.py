@@ -70,8 +70,8 @@ class NetworkSpec:
     altitude_scale: float = ALTITUDE_SCALE
     """[1/m] the altitude error's input scale: the seed's 10 m target altitude becomes 1."""
     observations: str = "seed"
-    """seed §3.2: the nine inputs; velocity, airspeed, station, airspeed_station: beyond the
-    seed (tombo.observations)."""
+    """seed §3.2: the nine inputs; the other sets (velocities, the way to a point, a path's
+    velocity now and ahead) are beyond the seed (tombo.observations)."""
     trim: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """Beyond the seed: the command (frequency Hz, amplitude rad, twist rad) a zero network
     sends every wing; [0, 0, 0]: none, the middle of each range (the seed's mapping)."""
