@@ -203,6 +203,8 @@ def test_bad_input_is_named():
         gym.make("tombo/Hover-v0", flyer="bumblebee")
     with pytest.raises(ConfigError, match="observations"):
         gym.make("tombo/Hover-v0", observations="eyes")
+    with pytest.raises(ConfigError, match="'airspeed_path' reads a moving path"):
+        gym.make("tombo/Station-v0", preset="station", observations="airspeed_path")
     with pytest.raises(ConfigError, match="unknown config key"):
         gym.make("tombo/Hover-v0", overrides={"task.tolerence": 0.3})
     env = gym.make("tombo/Hover-v0").unwrapped

@@ -33,6 +33,7 @@ import numpy as np
 from tombo import config as cfg
 from tombo import observations, sim, variation, wings
 from tombo.model import WINGS
+from tombo.observations import PATH_SETS
 from tombo.wind import Wind, WindConfig, draw_winds
 
 UINT64 = np.uint64
@@ -96,6 +97,11 @@ class Setup:
             if value is not None:
                 flat[key] = value
         config = cfg.load(preset=preset, overrides=flat)
+        seen = config["network"]["observations"]
+        if seen in PATH_SETS:
+            raise cfg.ConfigError(f"network.observations {seen!r} reads a moving path, which "
+                                  f"these environments do not draw; use 'station' or "
+                                  f"'airspeed_station' (the way to a fixed point)")
         if wind is not None and not isinstance(wind, WindConfig):
             raise cfg.ConfigError(f"wind must be a tombo.wind.WindConfig, got {wind!r}")
         wind = wind or cfg.wind_config(config)
