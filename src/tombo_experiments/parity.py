@@ -71,7 +71,8 @@ class Variation:
 # shift alone over 5 (enough for the shift to survive Holm's correction: 2 / C(15, 5) = 0.0007);
 # then, over 5 too, the clipped outputs (as faithful, longer at p 0.049 alone) and the binary
 # tournament (one of its 3 flew the whole test); then the clipped outputs over all 10 (2 of its
-# 5 reached ~90 s); the rest to 10 as the budget allows.
+# 5 reached ~90 s), and the 60.6 Hz control (p 0.013 over 5, short of Holm's correction); the
+# rest to 10 as the budget allows.
 VARIATIONS = (
     Variation("cd2", {"air.cd": 2.0}, "drag coefficient C_D (Eq. 1 names it, gives no value)",
               "1.2: a square flat plate broadside to the flow (1.17-1.28)",
@@ -80,7 +81,7 @@ VARIATIONS = (
     Variation("control60", {"episode.control_dt": 0.0165}, "control rate",
               "100 Hz, from the convergence study",
               "60.6 Hz: the network once per PhysX step at its default 1/60 s (0.0165 s, the "
-              "nearest whole number of the 0.5 ms physics steps)", True, 5),
+              "nearest whole number of the 0.5 ms physics steps)", True, 10),
     Variation("logistic-hidden", {"network.hidden_activation": "logistic"},
               "hidden units' activation", "tanh (in [-1, 1], zero at zero)",
               "logistic: the outputs' sigmoid in every unit, the classic three-layer "
