@@ -71,8 +71,8 @@ class Variation:
 # shift alone over 5 (enough for the shift to survive Holm's correction: 2 / C(15, 5) = 0.0007);
 # then, over 5 too, the clipped outputs (as faithful, longer at p 0.049 alone) and the binary
 # tournament (one of its 3 flew the whole test); then the clipped outputs over all 10 (2 of its
-# 5 reached ~90 s), and the 60.6 Hz control (p 0.013 over 5, short of Holm's correction); the
-# rest to 10 as the budget allows.
+# 5 reached ~90 s), the 60.6 Hz control (p 0.013 over 5, short of Holm's correction) and the
+# held twist; the rest to 10 as the budget allows.
 VARIATIONS = (
     Variation("cd2", {"air.cd": 2.0}, "drag coefficient C_D (Eq. 1 names it, gives no value)",
               "1.2: a square flat plate broadside to the flow (1.17-1.28)",
@@ -109,7 +109,7 @@ VARIATIONS = (
               "rowing: tau the upstroke's feathering angle (flat down, feathered up)",
               "held: tau the wing's angle about its span axis, held through the stroke (the "
               "seed's words for the output, read literally; the network times any feathering)",
-              True, 5),
+              True, 10),
     Variation("wide-amplitude", {"model.amplitude_range": [0.0, 1.5708]},
               "the command ranges (the seed gives none)",
               "0-40 Hz, 0-1.2 rad of flap (+-69 deg), +-1.5 rad of twist (+-86 deg)",
