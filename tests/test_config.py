@@ -241,3 +241,16 @@ def test_the_hover_legs_pilot_config_is_the_still_air_one_with_hover_legs():
     a, b = _flat(legs), _flat(still)
     assert {k for k in a.keys() | b.keys() if a.get(k) != b.get(k)} == {"task.path_hover"}
     assert legs["task"]["path_hover"] == 0.25 and still["task"]["path_hover"] == 0.0
+
+
+def test_the_ahead_pilot_config_is_the_still_air_one_with_hover_legs_and_the_path_ahead():
+    # examples/pilot_ahead.toml (docs/flight-paths.md): pilot_still_air.toml with a tenth of
+    # the random legs hovering and the 24-input set that shows the path's velocity ahead
+    ahead = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_ahead.toml")
+    still = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_still_air.toml")
+    a, b = _flat(ahead), _flat(still)
+    assert {k for k in a.keys() | b.keys() if a.get(k) != b.get(k)} == {
+        "task.path_hover", "network.observations"}
+    assert ahead["task"]["path_hover"] == 0.1
+    assert ahead["network"]["observations"] == "airspeed_path_ahead"
+    assert cfg.network_spec(ahead).inputs == 24
