@@ -187,14 +187,16 @@ def observe(name: str, qpos: np.ndarray, qvel: np.ndarray, flap_dofs: np.ndarray
     obs[:, 17] = np.clip(-s * dx + c * dy, -OFFSET_CLIP, OFFSET_CLIP)
     if n == 18:
         return obs
-    need = 9 if n == 24 else 6
+    ahead = name in AHEAD_SETS
+    need = 9 if ahead else 6
     if target.shape[1] < need:
         raise ValueError(f"observations {name!r} need the path's point and velocity"
-                         f"{' and its velocity ahead' if n == 24 else ''} (P, {need}) as the "
+                         f"{' and its velocity ahead' if ahead else ''} (P, {need}) as the "
                          f"target, got {target.shape}")
-    shown = ((18, target[:, 3:6].T), (21, target[:, 6:9].T))  # the velocity now, and ahead
-    for col, (ux, uy, uz) in shown[:2 if n == 24 else 1]:
-        obs[:, col] = c * ux + s * uy
-        obs[:, col + 1] = -s * ux + c * uy
-        obs[:, col + 2] = uz
+    # the path's velocity now (inputs 18-20), and AHEAD s later (21-23), in the heading frame
+    shown = [(18, target[:, 3:6])] + ([(21, target[:, 6:9])] if ahead else [])
+    for col, u in shown:
+        obs[:, col] = c * u[:, 0] + s * u[:, 1]
+        obs[:, col + 1] = -s * u[:, 0] + c * u[:, 1]
+        obs[:, col + 2] = u[:, 2]
     return obs

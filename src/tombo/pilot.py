@@ -38,13 +38,13 @@ from tombo import config as cfg
 from tombo import paths, runs, sim, steering, wings
 from tombo.controllers.ann import MLP, transfer
 from tombo.model import build_model_and_xml
+from tombo.observations import PATH_SETS
 from tombo.tasks.path import path_metrics
 from tombo.testflight import CommandLimits, attitude_and_command_metrics
 
 # a station set -> its path set; a hover set with velocities -> the path set it is steered on
 PATH_SET = {"station": "path", "airspeed_station": "airspeed_path", "velocity": "path",
-            "airspeed": "airspeed_path", "path": "path", "airspeed_path": "airspeed_path",
-            "path_ahead": "path_ahead", "airspeed_path_ahead": "airspeed_path_ahead"}
+            "airspeed": "airspeed_path", **{s: s for s in PATH_SETS}}
 PLANNED_POINTS_DT = 0.05  # [s] the planned path drawn beside the flight (export), 20 points/s
 KEYS = ("airtime_s", "path_rmse_m", "path_max_m", "upside_down_fraction",
         "command_limit_fraction", "altitude_rmse_m")

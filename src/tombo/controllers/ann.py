@@ -172,8 +172,7 @@ class NetworkSpec:
 
 
 # the sets with the way back (inputs 16, 17); the path sets also show the path's velocity
-STEERABLE = ("airspeed_station", "station", "airspeed_path", "path", "airspeed_path_ahead",
-             "path_ahead")
+STEERABLE = ("airspeed_station", "station", *obs_sets.PATH_SETS)
 
 
 # what must match for a genome to mean the same network under another spec (transfer; the
