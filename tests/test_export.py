@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import base64
 import json
+import math
 import os
 import shutil
 import struct
@@ -311,6 +312,84 @@ def test_mp4_and_gif(flight, tmp_path):
     iio = pytest.importorskip("imageio.v3")
     assert iio.imread(gif, index=None).shape[:3] == (5, 48, 64)
     assert not list(tmp_path.glob("*.part*"))
+
+
+def _stretched(traj, metres: float = 8.0):
+    """The flight carried ``metres`` along x (drawn from its geoms): a view of the whole
+    flight then shows the dragonfly small."""
+    import dataclasses
+
+    ramp = np.linspace(0.0, metres, len(traj.time))[:, None, None] * np.array([1.0, 0.0, 0.0])
+    return dataclasses.replace(traj, model_xml="", body_pos=traj.body_pos + ramp)
+
+
+def _with_meta(traj, **meta):
+    import dataclasses
+
+    return dataclasses.replace(traj, meta={**traj.meta, **meta})
+
+
+def test_inset_where_the_whole_flight_shows_the_dragonfly_small(flight):
+    from tombo.export import video
+
+    def cams(traj, kind):
+        return video._Cameras(traj, kind, 640, 480)
+
+    half_h = math.tan(math.radians(video.FOVY) / 2) * 640 / 480
+    far = cams(_stretched(flight), "fixed")
+    # apparent width = span / (visible width at the distance), the pinhole closed form
+    assert far.apparent_width == pytest.approx(
+        video.body_span(flight) / (2 * far.distance * half_h), rel=1e-12)
+    assert far.apparent_width < video.INSET_BELOW and video.wants_inset(far, None)
+    assert not video.wants_inset(far, False)
+    near = cams(flight, "fixed")            # 0.4 s of flight: the dragonfly fills the view
+    assert near.apparent_width > video.INSET_BELOW and not video.wants_inset(near, None)
+    assert video.wants_inset(near, True)
+    assert not video.wants_inset(cams(_stretched(flight), "follow"), None)  # it is the close-up
+    # a fixed view frames the path asked for as well as the one flown
+    planned = {"t": [0.0, 1.0], "points": [[-30.0, 0.0, 10.0], [30.0, 0.0, 10.0]]}
+    with_plan = cams(_with_meta(flight, planned_path=planned), "fixed")
+    assert with_plan.distance > 10 * near.distance and with_plan.center[0] == pytest.approx(0.0)
+
+
+def test_paste_inset_frames_it_in_the_lower_right_corner():
+    from tombo.export import video
+
+    image = np.zeros((240, 320, 3), np.uint8)
+    size = video._inset_size(320, 240)
+    assert size == (106, 80)                 # a third, even
+    inset = np.full((size[1], size[0], 3), 7, np.uint8)
+    out = video.paste_inset(image, inset)
+    m, b = video.INSET_MARGIN, video.INSET_BORDER
+    assert (out[240 - m - 80:240 - m, 320 - m - 106:320 - m] == 7).all()
+    assert (out[240 - m - 80 - b, 320 - m - 106 - b:320 - m + b] == 235).all()  # the frame
+    assert (out[240 - m + b - 1, 320 - m - 106:320 - m] == 235).all()
+    rest = np.ones(out.shape[:2], bool)
+    rest[240 - m - 80 - b:240 - m + b, 320 - m - 106 - b:320 - m + b] = False
+    assert (out[rest] == 0).all() and (image == 0).all()   # the rest untouched, the input too
+    assert video._inset_size(40, 30) is None   # no room
+
+
+@pytest.mark.slow
+def test_inset_is_the_follow_camera_in_the_corner(flight, tmp_path):
+    needs_gl()
+    from tombo.export import video
+
+    far = _stretched(flight)
+    kw = dict(at=0.2, progress=False)
+    with_inset = read_png(video.render(far, tmp_path / "a.png", camera="fixed", width=320,
+                                       height=240, **kw).read_bytes()).astype(int)
+    without = read_png(video.render(far, tmp_path / "b.png", camera="fixed", width=320,
+                                    height=240, inset=False, **kw).read_bytes()).astype(int)
+    close = read_png(video.render(far, tmp_path / "c.png", camera="follow", width=106,
+                                  height=80, **kw).read_bytes()).astype(int)
+    m = video.INSET_MARGIN
+    box = (slice(240 - m - 80, 240 - m), slice(320 - m - 106, 320 - m))
+    assert np.abs(with_inset[box] - close).mean() < 1       # the close-up, as rendered alone
+    assert np.abs(with_inset[box] - without[box]).mean() > 10
+    outside = np.ones((240, 320), bool)
+    outside[240 - m - 82:240 - m + 2, 320 - m - 108:320 - m + 2] = False
+    assert (with_inset[outside] == without[outside]).all()  # the rest of the frame the same
 
 
 def test_render_refuses_bad_requests(flight, tmp_path):

@@ -130,6 +130,16 @@ def add_wind_arguments(p: argparse.ArgumentParser, *, overrides: bool = False) -
                    help="gust duration [s]")
 
 
+def add_inset_argument(p: argparse.ArgumentParser) -> None:
+    """``--inset`` / ``--no-inset``: the video's close-up of the dragonfly (default auto)."""
+    from tombo.export.video import INSET_BELOW
+
+    p.add_argument("--inset", action=argparse.BooleanOptionalAction, default=None,
+                   help="a close-up of the dragonfly (the follow camera) in the lower right "
+                        "corner (default: where a fixed or side view shows it narrower than "
+                        f"{INSET_BELOW * 100:.0f}%% of the frame)")
+
+
 def wind_given(args: argparse.Namespace) -> bool:
     return args.wind is not None or args.turbulence is not None or args.gust is not None
 

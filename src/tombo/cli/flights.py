@@ -12,6 +12,7 @@ import numpy as np
 from tombo.cli.common import (
     DEFAULT_COMMANDS,
     UsageError,
+    add_inset_argument,
     add_model_arguments,
     add_wind_arguments,
     check_memory,
@@ -179,7 +180,7 @@ def cmd_render(args: argparse.Namespace) -> int:
 
     written = render(traj, out, camera=args.camera, fps=args.fps, width=width, height=height,
                      speed=speed, start=start, end=end, at=args.at, path=not args.no_path,
-                     progress=not args.quiet, estimate=not still)
+                     progress=not args.quiet, estimate=not still, inset=args.inset)
     print(f"wrote {written}")
     return 0
 
@@ -324,6 +325,7 @@ def register(sub) -> None:
                    help=f"{PREVIEW_SIZE[0]}x{PREVIEW_SIZE[1]} in real time (speed 1): a quick "
                    "look")
     p.add_argument("--no-path", action="store_true", help="leave the yellow path out")
+    add_inset_argument(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_render)
 

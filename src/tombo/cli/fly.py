@@ -8,6 +8,7 @@ import sys
 
 from tombo.cli.common import (
     UsageError,
+    add_inset_argument,
     add_wind_arguments,
     check_memory,
     positive,
@@ -118,7 +119,7 @@ def _write(traj, out, args):
     from tombo.export.video import render
 
     return render(traj, out, camera=args.camera, speed=args.speed, progress=not args.quiet
-                  and not args.json, estimate=not args.json and not args.quiet)
+                  and not args.json, estimate=not args.json and not args.quiet, inset=args.inset)
 
 
 def register(sub) -> None:
@@ -147,6 +148,7 @@ def register(sub) -> None:
     p.add_argument("--speed", type=positive, default=1.0,
                    help="the video's simulated seconds per second (.mp4; 1: real time, the "
                         "wing beats alias)")
+    add_inset_argument(p)
     p.add_argument("--json", action="store_true",
                    help="print the report as JSON (and nothing on stderr)")
     p.add_argument("--quiet", action="store_true", help="no announcement or progress bar")

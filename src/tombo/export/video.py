@@ -1,4 +1,5 @@
-"""Headless video of a flight: MuJoCo's renderer, a camera that follows, the path in yellow.
+"""Headless video of a flight: MuJoCo's renderer, a camera that follows (or a close-up inset in
+a view of the whole flight), the path in yellow.
 
 ``render(traj, "flight.mp4")`` rebuilds the simulated model from ``traj.model_xml`` (``import
 tombo`` loads the engine plugins it declares), sets each output frame's qpos (interpolated
@@ -50,6 +51,10 @@ FOLLOW_SMOOTHING = 0.15       # s: the follow camera's moving average (hides the
 AZIMUTH, ELEVATION = 135.0, -18.0
 FOVY = 45.0
 SIDE_MIN_WIDTH = 0.2          # the side camera shows the dragonfly at least 1/5 frame wide
+INSET_SIZE = 1.0 / 3.0        # the close-up inset: a third of the frame's width and height
+INSET_BELOW = 0.04            # a fixed or side view that shows the dragonfly narrower than this
+                              # fraction of the frame gets the inset (auto)
+INSET_MARGIN, INSET_BORDER = 8, 2  # px: from the frame's corner; its light frame
 PATH_RGBA = (1.0, 0.85, 0.05, 1.0)
 PLANNED_COLORS = ((0.1, 0.75, 1.0, 1.0), (0.1, 0.45, 0.6, 1.0))  # tombo fly's path: passed, ahead
 PATH_AHEAD_RGBA = (0.75, 0.65, 0.15, 1.0)
@@ -236,7 +241,9 @@ class _Cameras:
         path = root_path(traj)
         dt = float(np.median(np.diff(self.time))) if len(self.time) > 1 else 1.0
         self.smoothed = smooth(path, int(round(FOLLOW_SMOOTHING / max(dt, 1e-9))))
-        lo, hi = path.min(axis=0), path.max(axis=0)
+        planned = planned_path(traj)  # a view of the whole flight shows the path asked for too
+        seen = path if planned is None else np.vstack([path, planned[1]])
+        lo, hi = seen.min(axis=0), seen.max(axis=0)
         self.center = (lo + hi) / 2
         aspect = width / height
         half_v = math.tan(math.radians(FOVY) / 2)
@@ -258,6 +265,8 @@ class _Cameras:
         else:
             self.azimuth, self.elevation = AZIMUTH, ELEVATION
             self.distance = follow_distance(traj)
+        # the dragonfly's apparent width, as a fraction of the frame's, at the view's centre
+        self.apparent_width = body_span(traj) / (2 * self.distance * half_h)
 
     def camera(self, t: float):
         import mujoco
@@ -373,10 +382,40 @@ def _ffmpeg_writer(path: Path, width: int, height: int, fps: float):
     return writer
 
 
+def wants_inset(cams: _Cameras, inset: bool | None) -> bool:
+    """Whether the frames get the close-up inset: ``inset`` where given, else (auto) where a
+    camera that does not follow shows the dragonfly narrower than INSET_BELOW of the frame."""
+    if inset is not None:
+        return bool(inset)
+    return not cams.track and cams.apparent_width < INSET_BELOW
+
+
+def paste_inset(image: np.ndarray, inset: np.ndarray) -> np.ndarray:
+    """``image`` with ``inset`` in its lower right corner, INSET_MARGIN px in, framed light."""
+    out = np.array(image, dtype=np.uint8, copy=True)
+    h, w = out.shape[:2]
+    ih, iw = inset.shape[:2]
+    b, m = INSET_BORDER, INSET_MARGIN
+    y0, x0 = h - m - ih, w - m - iw
+    out[y0 - b:y0 + ih + b, x0 - b:x0 + iw + b] = 235
+    out[y0:y0 + ih, x0:x0 + iw] = inset
+    return out
+
+
+def _inset_size(width: int, height: int) -> tuple[int, int] | None:
+    """The inset's (width, height) in px, even, or None where the frame is too small for one."""
+    iw, ih = (int(round(v * INSET_SIZE)) // 2 * 2 for v in (width, height))
+    room = 2 * (INSET_MARGIN + INSET_BORDER)
+    if iw < 16 or ih < 16 or iw + room > width or ih + room > height:
+        return None
+    return iw, ih
+
+
 def render(traj, out: str | os.PathLike, *, camera: str = "follow", fps: float = 30.0,
            width: int = 640, height: int = 480, speed: float = DEFAULT_SPEED,
            start: float | None = None, end: float | None = None, at: float | None = None,
-           path: bool = True, progress: bool = True, estimate: bool = False) -> Path:
+           path: bool = True, progress: bool = True, estimate: bool = False,
+           inset: bool | None = None) -> Path:
     """Render a flight to ``out`` (.mp4, .gif, or .png for one still at time ``at``).
 
     camera: "follow" (close, 0.42 m, smoothed), "fixed" (the whole flight from a fixed point) or
@@ -384,7 +423,10 @@ def render(traj, out: str | os.PathLike, *, camera: str = "follow", fps: float =
     1/8: see the module's notes on aliasing). start, end: the simulated time range [s]. at: the
     still's time (default: the middle of the range; a time outside it is an ExportError).
     estimate: render the first frame alone, timed, and say on stderr how long all will take
-    (before the rest). Returns the written path.
+    (before the rest). inset: a close-up of the dragonfly (the follow camera) in the lower
+    right corner, a third of the frame; None (auto): where a fixed or side view shows it
+    narrower than INSET_BELOW of the frame (the real-size anax over a path of metres).
+    Returns the written path.
     """
     out = Path(out)
     suffix = out.suffix.lower()
@@ -412,6 +454,9 @@ def render(traj, out: str | os.PathLike, *, camera: str = "follow", fps: float =
 
     flight = _Flight(traj, width, height)
     cams = _Cameras(traj, camera, width, height)
+    close = _inset_size(width, height) if wants_inset(cams, inset) else None
+    if close is not None:
+        close_cams = _Cameras(traj, "follow", *close)
     path_t, path_p = _path_points(traj)
     planned = planned_path(traj)  # the path a flight was asked to follow (tombo fly): cyan
     planned = None if planned is None else _thin(*planned)
@@ -422,25 +467,33 @@ def render(traj, out: str | os.PathLike, *, camera: str = "follow", fps: float =
         raise ExportError(f"MuJoCo's renderer could not start (MUJOCO_GL={backend}: {e})\n"
                           "install OSMesa (apt-get install libosmesa6), or set MUJOCO_GL to "
                           "osmesa or egl") from None
+    views = [(renderer, cams, height)]
     option = mujoco.MjvOption()
     writer = None
     tmp = out.with_name(out.name + ".part" + out.suffix)
     try:
-        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_FOG] = 1
-        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+        if close is not None:  # the close-up inset: its own renderer, of its size
+            views.append((mujoco.Renderer(flight.model, close[1], close[0],
+                                          max_geom=4 * MAX_PATH_POINTS + 500),
+                          close_cams, close[1]))
+        for view, _, _ in views:
+            view.scene.flags[mujoco.mjtRndFlag.mjRND_FOG] = 1
+            view.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
         if suffix != ".png":
             writer = _ffmpeg_writer(tmp, width, height, fps)
 
         def draw(t: float, keep: bool = True) -> None:
             flight.pose(t)
-            cam = cams.camera(t)
-            renderer.update_scene(flight.data, camera=cam, scene_option=option)
-            if path:
-                width_px = max(1.5, 3.0 * height / 480)
-                if planned is not None:
-                    draw_path(renderer.scene, *planned, t, width_px, PLANNED_COLORS)
-                draw_path(renderer.scene, path_t, path_p, t, width_px)
-            image = renderer.render()
+            images = []
+            for view, view_cams, view_height in views:
+                view.update_scene(flight.data, camera=view_cams.camera(t), scene_option=option)
+                if path:
+                    width_px = max(1.5, 3.0 * view_height / 480)
+                    if planned is not None:
+                        draw_path(view.scene, *planned, t, width_px, PLANNED_COLORS)
+                    draw_path(view.scene, path_t, path_p, t, width_px)
+                images.append(view.render())
+            image = images[0] if len(images) == 1 else paste_inset(*images)
             if not keep:
                 return
             if writer is None:
@@ -472,5 +525,6 @@ def render(traj, out: str | os.PathLike, *, camera: str = "follow", fps: float =
         if writer is not None:
             writer.close()
         tmp.unlink(missing_ok=True)
-        renderer.close()
+        for view, _, _ in views:
+            view.close()
     return out
