@@ -207,6 +207,11 @@ def test_bad_input_is_named():
         gym.make("tombo/Station-v0", preset="station", observations="airspeed_path")
     with pytest.raises(ConfigError, match="unknown config key"):
         gym.make("tombo/Hover-v0", overrides={"task.tolerence": 0.3})
+    # the real-size flyer's six commands per wing: refused by name, not at the first step
+    with pytest.raises(ConfigError, match="model.flyer 'anax' takes the dragonfly commands"):
+        gym.make("tombo/Hover-v0", preset="dragonfly")
+    with pytest.raises(ConfigError, match="task.w_turn scores"):
+        gym.make("tombo/Hover-v0", overrides={"task.w_turn": 1.0})
     env = gym.make("tombo/Hover-v0").unwrapped
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"actions must be \(1, 12\)"):

@@ -115,6 +115,17 @@ class Setup:
             raise cfg.ConfigError(f"flyer must be a name ({', '.join(FLYERS)}) or a callable "
                                   f"config -> (MjModel, MJCF), got {flyer!r}")
         model, xml = build(config)
+        if wings.commands(model) != wings.COMMANDS:
+            raise cfg.ConfigError(
+                f"model.flyer {config['model']['flyer']!r} takes the dragonfly commands "
+                f"({', '.join(wings.DRAGONFLY_COMMANDS)}), which these environments do not map "
+                f"actions onto yet; use the seed's flyer (a paper-* preset, model.flyer "
+                f"'seed')")
+        costs = [k for k in ("w_command_rate", "w_turn") if getattr(cfg.task(config), k, 0.0)]
+        if costs:
+            raise cfg.ConfigError(
+                f"task.{costs[0]} scores a flight's commands or turns over its control steps, "
+                f"which a reward of one step does not see; set {', '.join(costs)} to 0 here")
         ep = config["episode"]
         control_dt = sim._steps(ep["control_dt"], model.opt.timestep, "control_dt") * \
             model.opt.timestep
