@@ -83,6 +83,84 @@ def test_the_hover_task_adds_the_costs_only_where_weighted():
         tasks.make("hover", turn_scale=0.0)
 
 
+def _wrap(angle):
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _spinning(heading, airtime=None, target=None, dt=0.01):
+    """A hovering flight (P, T) of the given headings [rad] at control steps of ``dt``."""
+    heading = np.atleast_2d(np.asarray(heading, dtype=float))
+    P, T = heading.shape
+    r = _result(T, P, airtime=airtime)
+    return dataclasses.replace(r, time=np.arange(1, T + 1) * dt, heading=heading, target=target)
+
+
+def test_spin_cost_reads_the_steady_rotation_not_the_beats_wobble():
+    t = np.arange(1, 501) * 0.01  # 5 s at 100 Hz; a window of 1 s is 100 steps
+    steady = _wrap(3.0 * t)  # 3 rad/s, wrapped through +-pi every ~2 s
+    wobble = 0.3 * np.sin(2 * np.pi * 20.0 * t)  # a 20 Hz beat's yaw wobble, no net turn
+    r = _spinning([steady, wobble, _wrap(-3.0 * t + 1.0)])
+    spin = natural_terms(r, w_spin=40.0, spin_scale=1.0, spin_window=1.0)["spin"]
+    # 400 steps after the first whole window, each (3/1)^2 / ((3/1)^2 + 1) = 0.9 of w_spin
+    assert spin[0] == pytest.approx(-40.0 * 0.9 * 400, rel=1e-12)
+    assert spin[2] == pytest.approx(spin[0], rel=1e-12)   # either way round
+    assert abs(spin[1]) < 1e-20                            # whole beats in a window: 0
+    # the per-step turn term cannot tell them apart: the wobble's peak rate is 38 rad/s
+    assert natural_terms(dataclasses.replace(r, yaw_rate=np.gradient(
+        np.unwrap(r.heading, axis=1), 0.01, axis=1)), w_turn=1.0)["turn"][1] < -100
+    # half the weight at spin_scale, and a window of 0.5 s counts from step 50
+    half = natural_terms(r, w_spin=40.0, spin_scale=3.0, spin_window=0.5)["spin"][0]
+    assert half == pytest.approx(-40.0 * 0.5 * 450, rel=1e-12)
+    assert natural_terms(r) == {}
+
+
+def test_spin_cost_after_the_touch_is_the_whole_weight():
+    t = np.arange(1, 301) * 0.01
+    r = _spinning([np.zeros(300), np.zeros(300)], airtime=[1.5, 3.0])
+    spin = natural_terms(r, w_spin=10.0, spin_window=1.0)["spin"]
+    assert spin.tolist() == [-10.0 * 150, 0.0]  # still, then 150 steps landed
+    assert t[149] == pytest.approx(1.5)
+
+
+def test_path_spin_cost_asks_for_the_paths_own_turn():
+    dt, T, omega, radius = 0.01, 600, 0.5, 2.0
+    t = np.arange(1, T + 1) * dt
+    circle = np.stack([radius * np.cos(omega * t), radius * np.sin(omega * t),
+                       np.full(T, 10.0)], axis=1)
+    held = np.broadcast_to(circle[:1], (T, 3))  # a point that holds (a hover leg)
+    target = np.stack([circle, circle, held])
+    facing = _wrap(omega * t + np.pi / 2)  # the way along the circle
+    r = _spinning([facing, np.zeros(T), facing], target=target)
+    task = tasks.make("path", w_spin=20.0, spin_scale=1.0, spin_window=1.0)
+    asked = task.asked_rate(r)
+    # the circle's way turns at omega (its chord over a window turns as the circle)
+    np.testing.assert_allclose(asked[0, 200:], omega, rtol=1e-9)
+    assert (asked[2] == 0.0).all()                        # a point that holds asks no turn
+    spin = task.terms(r)["spin"]
+    assert abs(spin[0]) < 1e-12                           # turning with the path: free
+    s2 = (omega / 1.0) ** 2
+    # not turning on a circle: (0 - omega) costs, from a whole window of the way after the
+    # start (way: 100 steps; its rate: 100 more)
+    assert spin[1] == pytest.approx(-20.0 * s2 / (s2 + 1) * (T - 200), rel=1e-9)
+    # turning on a held point: omega costs from the first whole window
+    assert spin[2] == pytest.approx(-20.0 * s2 / (s2 + 1) * (T - 100), rel=1e-9)
+    assert "spin" not in tasks.make("path").terms(r)
+    for bad in ({"spin_scale": 0.0}, {"spin_window": -1.0}, {"w_spin": -1.0}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            tasks.make("hover", **bad)
+
+
+def test_the_simulation_records_the_heading():
+    model = build_model(ModelConfig())
+    ev = sim.Evaluator(model, 2, threads=1)
+    r = ev.run(wings.constant(model, 30.0, 1.0, 1.2), 0.1, seed=1)
+    assert r.heading.shape == r.altitude.shape and np.isfinite(r.heading).all()
+    from tombo.observations import heading
+
+    cos_yaw, sin_yaw = heading(ev.qpos)  # the state after the last control step
+    np.testing.assert_array_equal(r.heading[:, -1], np.arctan2(sin_yaw, cos_yaw))
+
+
 @pytest.fixture(scope="module")
 def anax():
     return build_model(ModelConfig(flyer="anax"))

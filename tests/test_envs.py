@@ -212,6 +212,8 @@ def test_bad_input_is_named():
         gym.make("tombo/Hover-v0", preset="dragonfly")
     with pytest.raises(ConfigError, match="task.w_turn scores"):
         gym.make("tombo/Hover-v0", overrides={"task.w_turn": 1.0})
+    with pytest.raises(ConfigError, match="task.w_spin scores"):
+        gym.make("tombo/Hover-v0", overrides={"task.w_spin": 1.0})
     env = gym.make("tombo/Hover-v0").unwrapped
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"actions must be \(1, 12\)"):

@@ -213,6 +213,9 @@ class Result:
     commands: np.ndarray | None = None
     # (P, T) the body's rate of turn about world up after each control step [rad/s]
     yaw_rate: np.ndarray | None = None
+    # (P, T) the heading after each control step [rad, in (-pi, pi]]: the body's x axis on the
+    # ground, from world x towards y (the spin term of tombo.tasks reads its net change)
+    heading: np.ndarray | None = None
 
     @property
     def population(self) -> int:
@@ -369,6 +372,7 @@ class Evaluator:
         targets = np.full((P, ncontrol, 3), np.nan) if moving else None
         sent = np.full((P, ncontrol, 4, self._ncommand), np.nan)
         yaw_rate = np.full((P, ncontrol), np.nan)
+        heading = np.full((P, ncontrol), np.nan)
         width = self._hi - self._lo
         width = np.where(width > 0.0, width, 1.0)
         work = self.plugin_state[:, self._work].copy()
@@ -421,6 +425,8 @@ class Evaluator:
             up_dot[:, k] = up[:, 2]
             # the free joint's angular velocity is in body coordinates: world up . omega
             yaw_rate[:, k] = np.einsum("pi,pi->p", up, self.qvel[:, 3:6])
+            cos_yaw, sin_yaw = observations.heading(self.qpos)
+            heading[:, k] = np.arctan2(sin_yaw, cos_yaw)
             horizontal[:, k] = self.qpos[:, 0:2]
             done = self.plugin_state[:, self._work]
             power[:, k] = (done - work) / self.control_dt
@@ -431,6 +437,7 @@ class Evaluator:
                 gone = failed if skip is None else failed | skip
                 altitude[gone, k] = up_dot[gone, k] = power[gone, k] = np.nan
                 horizontal[gone, k] = sent[gone, k] = yaw_rate[gone, k] = np.nan
+                heading[gone, k] = np.nan
             new_touch = ~failed & ~touched & self.take_touches()
             if new_touch.any():
                 airtime[new_touch] = t
@@ -455,7 +462,7 @@ class Evaluator:
         return Result(np.arange(1, ncontrol + 1) * self.control_dt, altitude, up_dot, airtime,
                       touched, failed, failures, trajectories, seeds, horizontal, power,
                       float(m.body_subtreemass[1]), target=targets, commands=sent,
-                      yaw_rate=yaw_rate)
+                      yaw_rate=yaw_rate, heading=heading)
 
     def take_touches(self) -> np.ndarray:
         """(P,) bool: the simulations that had a contact at any physics step since the last

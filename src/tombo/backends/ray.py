@@ -283,7 +283,8 @@ class RayEvaluator:
                               trajectories.items())), seeds, cat("horizontal"), cat("power"),
                           parts[0].body_mass,
                           target=None if parts[0].target is None else cat("target"),
-                          commands=cat("commands"), yaw_rate=cat("yaw_rate"))
+                          commands=cat("commands"), yaw_rate=cat("yaw_rate"),
+                          heading=cat("heading"))
 
     def close(self) -> None:
         """Stop the workers; shut down the Ray instance if this evaluator started it (or

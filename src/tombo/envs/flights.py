@@ -121,7 +121,8 @@ class Setup:
                 f"({', '.join(wings.DRAGONFLY_COMMANDS)}), which these environments do not map "
                 f"actions onto yet; use the seed's flyer (a paper-* preset, model.flyer "
                 f"'seed')")
-        costs = [k for k in ("w_command_rate", "w_turn") if getattr(cfg.task(config), k, 0.0)]
+        costs = [k for k in ("w_command_rate", "w_turn", "w_spin")
+                 if getattr(cfg.task(config), k, 0.0)]
         if costs:
             raise cfg.ConfigError(
                 f"task.{costs[0]} scores a flight's commands or turns over its control steps, "

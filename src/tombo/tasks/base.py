@@ -22,12 +22,22 @@ command_rate  - mean over the commands of (c_i - c_{i-1})^2, c each          w_c
               command as the fraction of its range (0 .. 1, as sent)
 turn          - min(1, (r_i / turn_scale)^2), r_i the rate of turn about   w_turn
               world up [rad/s]
+spin          - s_i^2 / (s_i^2 + 1), s_i = (h_i - u_i) / spin_scale, h_i   w_spin
+              the heading's net change over the last spin_window s per
+              second, u_i the same of what the task asks (a path's way;
+              0 for a fixed point), from a whole window after the start
 ============  ===========================================================  ===============
 
 A bang-bang controller, whose commands jump between the ends of their ranges, pays up to
 ``w_command_rate`` per step; a smooth one next to nothing. A flight that circles (turns
 steadily about the vertical) pays ``w_turn`` per step at turn_scale rad/s and beyond. The
-costs count only while airborne, so that they never outweigh the altitude term a flight gives
+turn term reads the rate at each control step, so the body's yaw wobble at the wing beat
+counts as much as a steady turn; the spin term reads the heading's net change over a window of
+several beats (``sim.Result.heading``, unwrapped), so the wobble averages out and what is left
+is the steady rotation: a hover that spins on the spot pays half of ``w_spin`` per step at
+spin_scale rad/s, and the cost rises smoothly towards the whole weight without a flat cap (a
+cap at a small rate made the turn term flat above it: docs/dragonfly.md). The costs count
+only while airborne, so that they never outweigh the altitude term a flight gives
 up by landing: keep each weight below the altitude term's (the seed's w1 = 225 per step).
 """
 
@@ -74,8 +84,11 @@ class Task(abc.ABC):
 
 
 def natural_terms(result, w_command_rate: float = 0.0, w_turn: float = 0.0,
-                  turn_scale: float = 1.0) -> dict[str, np.ndarray]:
-    """The natural-flight costs (module docstring), (P,) each, those of non-zero weight."""
+                  turn_scale: float = 1.0, w_spin: float = 0.0, spin_scale: float = 1.0,
+                  spin_window: float = 1.0,
+                  asked_rate: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """The natural-flight costs (module docstring), (P,) each, those of non-zero weight;
+    ``asked_rate`` (P, T): the heading rate the task asks for (``u_i``; None: 0)."""
     terms: dict[str, np.ndarray] = {}
     airborne = result.time[None, :] <= result.airtime[:, None] + 1e-9  # (P, T)
     if w_command_rate != 0.0:
@@ -86,7 +99,27 @@ def natural_terms(result, w_command_rate: float = 0.0, w_turn: float = 0.0,
     if w_turn != 0.0:
         turn = np.minimum((result.yaw_rate / turn_scale) ** 2, 1.0)
         terms["turn"] = -w_turn * np.sum(np.where(airborne, turn, 1.0), axis=1)
+    if w_spin != 0.0:
+        rate = window_rate(result.time, np.unwrap(result.heading, axis=1), spin_window)
+        if asked_rate is not None:
+            rate = rate - asked_rate
+        s2 = (rate / spin_scale) ** 2
+        spin = np.where(np.isnan(rate), 0.0, s2 / (s2 + 1.0))  # (no whole window yet: 0)
+        terms["spin"] = -w_spin * np.sum(np.where(airborne, spin, 1.0), axis=1)
     return terms
+
+
+def window_rate(time: np.ndarray, angle: np.ndarray, window: float) -> np.ndarray:
+    """(P, T) the net change per second of ``angle`` (P, T; unwrapped) over the last
+    ``window`` seconds before each step's end, the whole number of control steps nearest it
+    (at least one); NaN for the steps less than a whole window after the start."""
+    t = np.asarray(time, dtype=np.float64)
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else float(t[0])
+    w = max(1, int(round(window / dt)))
+    rate = np.full(angle.shape, np.nan)
+    if len(t) > w:
+        rate[:, w:] = (angle[:, w:] - angle[:, :-w]) / (t[w:] - t[:-w])
+    return rate
 
 
 def check_tolerance(tolerance: float, name: str = "tolerance") -> None:

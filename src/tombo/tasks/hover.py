@@ -29,9 +29,10 @@ w1 = 225), and raising w2 instead would pay a dragonfly that landed upright (the
 its landing state) for the rest of the episode; the gate pays uprightness only where the
 altitude is held.
 
-``w_command_rate``, ``w_turn`` and ``turn_scale`` (beyond the seed; 0: none) add the
-natural-flight costs of ``tombo.tasks.base`` after the upright term: on the commands' rate of
-change (no bang-bang) and on turning about the vertical (no circling).
+``w_command_rate``, ``w_turn`` and ``turn_scale``, ``w_spin``, ``spin_scale`` and
+``spin_window`` (beyond the seed; 0: none) add the natural-flight costs of ``tombo.tasks.base``
+after the upright term: on the commands' rate of change (no bang-bang), on turning about the
+vertical (no circling) and on the heading's steady rotation (no spinning on the spot).
 
 A failed simulation (non-finite, MuJoCo warning) scores ``-inf``: the worst.
 """
@@ -88,18 +89,35 @@ class AltitudeTask(Task):
     the body's yaw wobble at the wing beat counts too; after the touch: w_turn); 0: none."""
     turn_scale: float = 1.0
     """[rad/s] the rate of turn that costs the whole w_turn."""
+    w_spin: float = 0.0
+    """Beyond the seed: a cost of w_spin x s^2 / (s^2 + 1) per airborne control step, s the
+    heading's net change over the last spin_window s, per second, less the task's own (a
+    path's way; 0 for a point), over spin_scale (no spinning on the spot; the beat's wobble
+    averages out; after the touch: w_spin); 0: none."""
+    spin_scale: float = 1.0
+    """[rad/s] the steady rate of turn that costs half of w_spin."""
+    spin_window: float = 1.0
+    """[s] the spin term's rate is the heading's net change over this long (many beats)."""
 
     def __post_init__(self):
         super().__post_init__()
-        if not self.turn_scale > 0.0:
-            raise ValueError(f"task turn_scale must be > 0 rad/s, got {self.turn_scale!r}")
+        for name, unit in (("turn_scale", "rad/s"), ("spin_scale", "rad/s"),
+                           ("spin_window", "s")):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"task {name} must be > 0 {unit}, got {getattr(self, name)!r}")
+        if self.w_spin < 0.0:
+            raise ValueError(f"task w_spin must be >= 0, got {self.w_spin!r}")
+
+    def natural(self, result, asked_rate=None) -> dict[str, np.ndarray]:
+        """The natural-flight terms of this task's weights (tombo.tasks.base.natural_terms)."""
+        return natural_terms(result, self.w_command_rate, self.w_turn, self.turn_scale,
+                             self.w_spin, self.spin_scale, self.spin_window, asked_rate)
 
     def terms(self, result) -> dict[str, np.ndarray]:
         """Each weighted term, summed over the episode's control steps, (P,) each."""
         g = gate(result, self.upright_gate)
         return {**altitude_terms(self, result, g), **self.point_terms(result, g),
-                "upright": self.w2 * np.sum(result.up_dot, axis=1),
-                **natural_terms(result, self.w_command_rate, self.w_turn, self.turn_scale)}
+                "upright": self.w2 * np.sum(result.up_dot, axis=1), **self.natural(result)}
 
     def point_terms(self, result, g) -> dict[str, np.ndarray]:
         """Terms for the target point, with the upright gate's factor ``g`` (none)."""

@@ -50,7 +50,7 @@ import types
 import numpy as np
 
 from tombo import paths
-from tombo.tasks.base import natural_terms
+from tombo.tasks.base import window_rate
 from tombo.tasks.hover import AltitudeTask, altitude_terms, gate
 from tombo.tasks.station import W3
 
@@ -166,7 +166,30 @@ class PathTask(AltitudeTask):
             k: getattr(self, k) for k in ("w1", "tolerance", "w_wide", "wide_tolerance")})
         return {**altitude_terms(moving, result, g), **self.point_terms(result, g),
                 "upright": self.w2 * np.sum(result.up_dot, axis=1),
-                **natural_terms(result, self.w_command_rate, self.w_turn, self.turn_scale)}
+                **self.natural(result, self.asked_rate(result) if self.w_spin else None)}
+
+    def asked_rate(self, result) -> np.ndarray:
+        """(P, T) the heading rate the path asks for (the spin term's u_i): the net change per
+        second, over the spin window, of the heading of the point's way (its displacement over
+        the last spin window); where the point holds (moves under 1 mm/s over the window) its
+        way is the last one it had (a hover leg asks for no turn), before its first move the
+        first one; NaN (no cost) for the first two windows, 0 for a point that never moves."""
+        target = self.points(result)
+        t = result.time
+        dt = float(np.median(np.diff(t))) if len(t) > 1 else float(t[0])
+        w = max(1, int(round(self.spin_window / dt)))
+        way = np.zeros(target.shape[:2] + (2,))
+        way[:, w:] = target[:, w:, :2] - target[:, :-w, :2]
+        moves = np.hypot(way[..., 0], way[..., 1]) > 1e-3 * w * dt
+        steps = np.arange(len(t))
+        last = np.maximum.accumulate(np.where(moves, steps, -1), axis=1)
+        first = np.argmax(moves, axis=1)
+        last = np.where(last < 0, first[:, None], last)
+        rows = np.arange(len(target))[:, None]
+        heading = np.arctan2(way[rows, last, 1], way[rows, last, 0])
+        rate = window_rate(t, np.unwrap(heading, axis=1), self.spin_window)
+        rate[:, :2 * w] = np.nan  # the way's heading needs a window, its rate another
+        return np.where(moves.any(axis=1)[:, None], rate, 0.0)
 
     def metrics(self, result) -> dict[str, np.ndarray]:
         """Airtime, uprightness and the distance from the path's point (``path_metrics``)."""
