@@ -114,6 +114,53 @@ def test_env_flies_what_the_evaluator_flies(start_altitude, seconds):
                                [v[0] for v in env.task.terms(flown).values()], rtol=1e-12)
 
 
+@FROZEN
+def test_env_flies_the_anax_and_charges_the_natural_costs_per_step():
+    """The dragonfly preset's real-size flyer: 18 actions as its network's 18 outputs, and
+    the costs over control steps (smooth commands, turn, spin) charged one step at a time,
+    summing over the episode to the task's terms of Evaluator.run's flight."""
+    still = {"start.altitude_jitter": 0.0, "start.tilt": 0.0, "start.yaw": 0.0,
+             "start.speed": 0.0, "start.rate": 0.0, "wind.random_speed": [0.0, 0.0],
+             "wind.random_gust": 0.0, "wind.turbulence": "none",
+             "task.w_spin": 30.0, "task.spin_window": 0.1, "task.spin_scale": 0.5}
+    env = gym.make("tombo/Hover-v0", preset="dragonfly", seconds=0.5, drag="random",
+                   overrides=still).unwrapped
+    assert env.action_space.shape == (18,) and env.setup.outputs == 18
+    names = env.setup.action_names
+    assert len(names) == 18 and names[0] == "frequency" and names[-1] == "hind_phase"
+    assert names[1:5] == ("fore_left_amplitude", "fore_left_offset", "fore_left_attack_down",
+                          "fore_left_attack_up")
+    acts = actions(np.random.default_rng(2), env.setup.steps, 18)
+    env.reset(seed=5)
+    rewards, infos = [], []
+    for a in acts:
+        _, r, terminated, truncated, info = env.step(a)
+        rewards.append(r)
+        infos.append(info)
+        if terminated or truncated:
+            break
+    n = len(rewards)
+    ev = sim.Evaluator(env.setup.model, 1, threads=1)
+    rec = Recorder(env.flights, acts, env.setup.observations, env.setup.velocity_filter)
+    result = ev.run(rec, 0.5, seed=5, wind=env.setup.wind, target=env.task.target,
+                    stop_on_touch=True)
+    assert not result.touched[0] and n == env.setup.steps
+    # the commands sent are the network's mapping of the same places in the ranges
+    from tombo.controllers.ann import dragonfly_commands
+
+    lo, hi = env.flights.ranges[..., 0], env.flights.ranges[..., 1]
+    expected = dragonfly_commands((acts[:1] + 1.0) / 2, env.flights.ranges)
+    np.testing.assert_allclose(result.commands[0, 0], ((expected[0] - lo) / np.where(
+        hi > lo, hi - lo, 1.0)), rtol=0, atol=1e-12)
+    terms = env.task.terms(result)
+    assert list(terms)[-3:] == ["command_rate", "turn", "spin"]
+    for name, value in terms.items():
+        got = sum(i[f"reward_{name}"] for i in infos)
+        assert got == pytest.approx(value[0], rel=1e-9, abs=1e-9), name
+    assert terms["spin"][0] < 0 and terms["command_rate"][0] < 0  # they did cost something
+    assert sum(rewards) == pytest.approx(env.task.fitness(result)[0], rel=1e-12)
+
+
 def single_rollout(seed, n_envs, steps, kwargs):
     """N single envs, reset(seed=seed + i), stepped with the vector env's actions and reset
     (unseeded) on the step after their episode ends, as next-step autoreset does."""
@@ -207,13 +254,6 @@ def test_bad_input_is_named():
         gym.make("tombo/Station-v0", preset="station", observations="airspeed_path")
     with pytest.raises(ConfigError, match="unknown config key"):
         gym.make("tombo/Hover-v0", overrides={"task.tolerence": 0.3})
-    # the real-size flyer's six commands per wing: refused by name, not at the first step
-    with pytest.raises(ConfigError, match="model.flyer 'anax' takes the dragonfly commands"):
-        gym.make("tombo/Hover-v0", preset="dragonfly")
-    with pytest.raises(ConfigError, match="task.w_turn scores"):
-        gym.make("tombo/Hover-v0", overrides={"task.w_turn": 1.0})
-    with pytest.raises(ConfigError, match="task.w_spin scores"):
-        gym.make("tombo/Hover-v0", overrides={"task.w_spin": 1.0})
     env = gym.make("tombo/Hover-v0").unwrapped
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"actions must be \(1, 12\)"):

@@ -325,11 +325,19 @@ class MLP:
 
     def dragonfly(self, y: np.ndarray) -> np.ndarray:
         """Outputs in (0, 1) (P, 18) -> dragonfly commands (P, 4, 6) (class docstring)."""
-        lo, hi = self.ranges[..., 0], self.ranges[..., 1]  # (4, 6)
-        frac = np.zeros((len(y), 4, 6))  # (the fore wings' phase: set below, not from frac)
-        frac[:, :, 0] = y[:, :1]
-        frac[:, :, 1:5] = y[:, 1:17].reshape(len(y), 4, 4)
-        frac[:, 2:, 5] = y[:, 17:18]
-        commands = lo + frac * (hi - lo)
-        commands[:, :2, 5] = np.clip(0.0, lo[:2, 5], hi[:2, 5])  # the fore wings: no lead
-        return commands
+        return dragonfly_commands(y, self.ranges)
+
+
+def dragonfly_commands(y: np.ndarray, ranges: np.ndarray) -> np.ndarray:
+    """18 places in [0, 1] (P, 18) -> dragonfly commands (P, 4, 6) in ``ranges`` (4, 6, 2):
+    0 the frequency of all four wings, 1-16 each wing's amplitude, offset, attack on the down-
+    and upstroke (fore left, fore right, hind left, hind right), 17 the hind wings' phase
+    lead; the fore wings lead by 0 (clipped into their range)."""
+    lo, hi = ranges[..., 0], ranges[..., 1]  # (4, 6)
+    frac = np.zeros((len(y), 4, 6))  # (the fore wings' phase: set below, not from frac)
+    frac[:, :, 0] = y[:, :1]
+    frac[:, :, 1:5] = y[:, 1:17].reshape(len(y), 4, 4)
+    frac[:, 2:, 5] = y[:, 17:18]
+    commands = lo + frac * (hi - lo)
+    commands[:, :2, 5] = np.clip(0.0, lo[:2, 5], hi[:2, 5])  # the fore wings: no lead
+    return commands

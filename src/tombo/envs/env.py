@@ -121,6 +121,13 @@ class HoverEnv(FlightEnv):
     (the MJCF's ranges and twist law; ``model.frequency_range``, ``amplitude_range``,
     ``twist_range`` and ``twist_law`` set others)
 
+    The real-size flyer (``preset="dragonfly"``, ``model.flyer = "anax"``) takes the dragonfly
+    commands instead: ``Box(-1, 1, (18,))``, as its 18-output network drives it
+    (``tombo.controllers.ann.dragonfly_commands``; ``setup.action_names`` names them): 0 the
+    stroke frequency of all four wings, 1-16 each wing's amplitude, offset, attack on the
+    down- and upstroke (fore left, fore right, hind left, hind right), 17 the hind wings'
+    phase lead (the fore wings lead by 0), each onto its range in ``tombo.wings``.
+
     ## Observation Space
     ``Box(float64)`` of the observation set ``observations`` (``tombo.observations`` has the
     definitions): ``"seed"`` (9, the default of the paper presets), ``"velocity"`` (16),
@@ -150,7 +157,12 @@ class HoverEnv(FlightEnv):
       tol = 1 m by default: Eq. 2);
     - ``reward_upright``: w2 (body up . world up) (w2 = 2);
     - ``reward_altitude_wide`` where ``task.w_wide`` > 0; with ``task.upright_gate`` the
-      altitude terms are multiplied by max(0, body up . world up).
+      altitude terms are multiplied by max(0, body up . world up);
+    - the natural-flight costs where weighted (``task.w_command_rate``, ``w_turn``,
+      ``w_spin``; the dragonfly preset's first two): ``reward_command_rate``,
+      ``reward_turn``, ``reward_spin``, each step's share of ``tombo.tasks.base``'s costs
+      (the commands' change since the last step, the rate of turn after it, the heading's
+      net change over the spin window once a whole window has been flown).
 
     An episode's return is the task's fitness of the same flight up to the touch (training
     holds a landed flyer and goes on scoring its landing state; an episode ends there).
@@ -172,7 +184,9 @@ class HoverEnv(FlightEnv):
     native vector environment, ``tombo.envs.FlightVectorEnv``):
 
     - ``preset`` ("paper-12"): the ``tombo.config`` preset the settings start from
-      ("paper-12", "paper-6", "robust", "station");
+      ("paper-12", "paper-6", "robust", "station", "dragonfly": the real-size anax; its
+      training variation, start and winds, is drawn per episode as ``[start]`` and
+      ``wind.random_*`` say);
     - ``overrides`` (None): config keys as ``tombo train --set`` takes them, e.g.
       ``{"task.tolerance": 0.3, "start.tilt": 0.3, "model.wing_thickness": 0.0005}``;
     - ``flyer`` ("dragonfly"): a name in ``tombo.envs.FLYERS``, or a callable
@@ -181,7 +195,7 @@ class HoverEnv(FlightEnv):
     - ``wind`` (None: the config's ``[wind]``): a ``tombo.wind.WindConfig`` (steady wind,
       turbulence, gusts); ``turbulence``: "none", "light", "moderate", "severe";
     - ``drag`` (the preset's, "uniform"): "uniform" or "random" drag points;
-    - ``seconds``: episode length [s]; ``outputs``: 12 or 6 actions;
+    - ``seconds``: episode length [s]; ``outputs``: 12 or 6 actions (18 for the anax);
     - ``render_mode`` (None or "rgb_array"), ``width``, ``height``; ``threads`` (1).
 
     Bad values raise ``tombo.config.ConfigError`` naming the key.

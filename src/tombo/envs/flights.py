@@ -32,6 +32,7 @@ import numpy as np
 
 from tombo import config as cfg
 from tombo import observations, sim, variation, wings
+from tombo.controllers.ann import DRAGONFLY_OUTPUTS, dragonfly_commands
 from tombo.model import WINGS
 from tombo.observations import PATH_SETS
 from tombo.wind import Wind, WindConfig, draw_winds
@@ -115,18 +116,6 @@ class Setup:
             raise cfg.ConfigError(f"flyer must be a name ({', '.join(FLYERS)}) or a callable "
                                   f"config -> (MjModel, MJCF), got {flyer!r}")
         model, xml = build(config)
-        if wings.commands(model) != wings.COMMANDS:
-            raise cfg.ConfigError(
-                f"model.flyer {config['model']['flyer']!r} takes the dragonfly commands "
-                f"({', '.join(wings.DRAGONFLY_COMMANDS)}), which these environments do not map "
-                f"actions onto yet; use the seed's flyer (a paper-* preset, model.flyer "
-                f"'seed')")
-        costs = [k for k in ("w_command_rate", "w_turn", "w_spin")
-                 if getattr(cfg.task(config), k, 0.0)]
-        if costs:
-            raise cfg.ConfigError(
-                f"task.{costs[0]} scores a flight's commands or turns over its control steps, "
-                f"which a reward of one step does not see; set {', '.join(costs)} to 0 here")
         ep = config["episode"]
         control_dt = sim._steps(ep["control_dt"], model.opt.timestep, "control_dt") * \
             model.opt.timestep
@@ -140,7 +129,12 @@ class Setup:
 
     @property
     def action_names(self) -> tuple[str, ...]:
-        """What each action commands: (wing or pair)_(frequency, amplitude, twist)."""
+        """What each action commands: (wing or pair)_(frequency, amplitude, twist); 18
+        actions (the dragonfly commands): frequency, each wing's amplitude, offset,
+        attack_down, attack_up, and hind_phase."""
+        if self.outputs == DRAGONFLY_OUTPUTS:
+            return ("frequency", *(f"{w}_{c}" for w in WINGS
+                                   for c in wings.DRAGONFLY_COMMANDS[1:5]), "hind_phase")
         groups = ("fore", "hind") if self.outputs == 6 else WINGS
         return tuple(f"{w}_{c}" for w in groups for c in wings.COMMANDS)
 
@@ -149,15 +143,84 @@ def to_commands(actions: np.ndarray, ranges: np.ndarray) -> np.ndarray:
     """Actions (N, 12) or (N, 6) in [-1, 1] -> wing commands (N, 4, 3): each onto its
     command's range (``ranges`` (4, 3, 2), ``wings.command_ranges``) as the network's sigmoid
     outputs are, -1 the low end, +1 the high end (values outside [-1, 1] are clipped); 6
-    actions drive the fore pair and the hind pair, left = right."""
+    actions drive the fore pair and the hind pair, left = right. 18 actions drive a flyer
+    with dragonfly commands (``ranges`` (4, 6, 2)) as an 18-output network does
+    (``tombo.controllers.ann.dragonfly_commands``)."""
     a = np.asarray(actions, dtype=np.float64)
     if not np.isfinite(a).all():
         raise ValueError("actions must be finite numbers in [-1, 1]")
+    if a.shape[1] == DRAGONFLY_OUTPUTS:
+        return dragonfly_commands((np.clip(a, -1.0, 1.0) + 1.0) * 0.5, ranges)
     y = ((np.clip(a, -1.0, 1.0) + 1.0) * 0.5).reshape(len(a), -1, 3)
     if y.shape[1] == 2:  # fore pair, hind pair: left = right
         y = y[:, [0, 0, 1, 1]]
     lo, hi = ranges[..., 0], ranges[..., 1]
     return lo + y * (hi - lo)
+
+
+NATURAL = ("w_command_rate", "w_turn", "w_spin")  # the task's costs over control steps
+
+
+class NaturalCosts:
+    """The task's natural-flight costs (``tombo.tasks.base.natural_terms``) one control step at
+    a time: each flight's last commands and its unwrapped headings over the spin window are
+    kept (as ``np.unwrap`` adds its corrections), so that an episode's per-step costs sum to
+    what ``natural_terms`` gives the same flight (tested)."""
+
+    def __init__(self, task, num: int, ranges: np.ndarray, control_dt: float):
+        self.task, self.dt = task, float(control_dt)
+        self.weights = {k: float(getattr(task, k, 0.0)) for k in NATURAL}
+        self.lo = ranges[..., 0]
+        width = ranges[..., 1] - ranges[..., 0]
+        self.width = np.where(width > 0.0, width, 1.0)
+        self.window = max(1, int(round(getattr(task, "spin_window", 1.0) / self.dt)))
+        self.last = np.full((num, self.lo.size), np.nan)  # the last step's sent fractions
+        self.raw = np.full(num, np.nan)  # the last heading as read
+        self.correction = np.zeros(num)  # what unwrapping adds to it
+        self.headings = np.full((num, self.window + 1), np.nan)  # unwrapped, the newest last
+
+    @property
+    def any(self) -> bool:
+        return any(self.weights.values())
+
+    def reset(self, ids: np.ndarray) -> None:
+        self.last[ids] = np.nan
+        self.raw[ids] = np.nan
+        self.correction[ids] = 0.0
+        self.headings[ids] = np.nan
+
+    def step(self, commands: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, up: np.ndarray,
+             k: np.ndarray, ids: np.ndarray) -> dict[str, np.ndarray]:
+        """The costs of the control step just flown (N,) each, those of non-zero weight;
+        ``k`` (N,) the steps flown this episode, ``ids`` the flights that flew this one."""
+        n, t = len(k), self.task
+        terms = {}
+        if self.weights["w_command_rate"]:
+            sent = ((commands - self.lo) / self.width).reshape(n, -1)
+            change = np.mean((sent - self.last) ** 2, axis=1)
+            cost = np.where(np.isnan(self.last).any(axis=1), 0.0, change)  # the first: none
+            self.last[ids] = sent[ids]
+            terms["command_rate"] = -self.weights["w_command_rate"] * cost
+        if self.weights["w_turn"]:
+            rate = np.einsum("pi,pi->p", up, qvel[:, 3:6])
+            terms["turn"] = -self.weights["w_turn"] * np.minimum((rate / t.turn_scale) ** 2, 1.0)
+        if self.weights["w_spin"]:
+            cos_yaw, sin_yaw = observations.heading(qpos)
+            raw = np.arctan2(sin_yaw, cos_yaw)
+            dd = raw - self.raw
+            ddmod = np.mod(dd + np.pi, 2 * np.pi) - np.pi  # np.unwrap's correction
+            ddmod = np.where((ddmod == -np.pi) & (dd > 0), np.pi, ddmod)
+            fix = np.where(np.abs(dd) < np.pi, 0.0, ddmod - dd)
+            correction = np.where(np.isnan(self.raw), 0.0, self.correction + fix)
+            headings = np.concatenate([self.headings[:, 1:], (raw + correction)[:, None]], 1)
+            self.raw[ids], self.correction[ids] = raw[ids], correction[ids]
+            self.headings[ids] = headings[ids]
+            w = self.window
+            span = k * self.dt - (k - w) * self.dt
+            s2 = ((headings[:, -1] - headings[:, 0]) / span / t.spin_scale) ** 2
+            spin = np.where((k > w) & np.isfinite(s2), s2 / (s2 + 1.0), 0.0)
+            terms["spin"] = -self.weights["w_spin"] * spin
+        return terms
 
 
 @dataclasses.dataclass
@@ -188,6 +251,10 @@ class Flights:
         self.act_ids = wings.actuator_ids(m).ravel()
         self.flap_dofs = wings.flap_dofs(m)
         self.target = np.asarray(setup.task.target, dtype=np.float64)
+        self.natural = NaturalCosts(setup.task, self.num, self.ranges, setup.control_dt)
+        # the task's terms of one step, the costs over steps taken out (self.natural has them)
+        self.scoring = dataclasses.replace(setup.task, **{
+            k: 0.0 for k in NATURAL if getattr(setup.task, k, 0.0)})
         self.obs_size = observations.size(setup.observations)
         c = setup.config
         self.vary_start = any(v > 0 for v in c["start"].values())
@@ -238,6 +305,7 @@ class Flights:
             self.fields[i] = None if field.still else field
         self.seeds[ids] = s
         self.k[ids] = 0
+        self.natural.reset(ids)
         self.velocity[ids] = self.ev.qvel[ids, :6]
         self.warnings0[ids] = self.ev.batch.warning[ids, :, 1]
         for i in ids:
@@ -287,7 +355,9 @@ class Flights:
                             up[:, 2:3], np.zeros(n), touched, failed, failures, {}, self.seeds,
                             ev.qpos[:, None, 0:2].copy())
         with np.errstate(all="ignore"):
-            terms = self.setup.task.terms(result)
+            terms = self.scoring.terms(result)
+            if self.natural.any:
+                terms.update(self.natural.step(commands, ev.qpos, ev.qvel, up, self.k, ids))
         stepped = stepping & ~failed
         for name in terms:
             terms[name] = np.where(stepped, terms[name], 0.0)
