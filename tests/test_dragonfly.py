@@ -105,6 +105,11 @@ def test_spin_cost_reads_the_steady_rotation_not_the_beats_wobble():
     assert spin[0] == pytest.approx(-40.0 * 0.9 * 400, rel=1e-12)
     assert spin[2] == pytest.approx(spin[0], rel=1e-12)   # either way round
     assert abs(spin[1]) < 1e-20                            # whole beats in a window: 0
+    # a beat that does not fit the window: the rate moves by at most 2 A / W = 0.6 rad/s
+    odd = natural_terms(_spinning([0.3 * np.sin(2 * np.pi * 20.5 * t)]), w_spin=1.0,
+                        spin_scale=1.0)["spin"][0]
+    bound = 0.6 ** 2 / (0.6 ** 2 + 1)
+    assert -bound * 400 <= odd < -0.01 * 400   # some cost, within the bound at every step
     # the per-step turn term cannot tell them apart: the wobble's peak rate is 38 rad/s
     assert natural_terms(dataclasses.replace(r, yaw_rate=np.gradient(
         np.unwrap(r.heading, axis=1), 0.01, axis=1)), w_turn=1.0)["turn"][1] < -100

@@ -115,14 +115,18 @@ def test_env_flies_what_the_evaluator_flies(start_altitude, seconds):
 
 
 @FROZEN
-def test_env_flies_the_anax_and_charges_the_natural_costs_per_step():
+@pytest.mark.parametrize("start_altitude, spin_window", [(10.0, 0.1), (0.03, 0.035)])
+def test_env_flies_the_anax_and_charges_the_natural_costs_per_step(start_altitude,
+                                                                    spin_window):
     """The dragonfly preset's real-size flyer: 18 actions as its network's 18 outputs, and
     the costs over control steps (smooth commands, turn, spin) charged one step at a time,
-    summing over the episode to the task's terms of Evaluator.run's flight."""
+    summing over the episode to the task's terms of Evaluator.run's flight; a touch charges
+    the steps left (a window of 3.5 control steps rounds as the task rounds it)."""
     still = {"start.altitude_jitter": 0.0, "start.tilt": 0.0, "start.yaw": 0.0,
              "start.speed": 0.0, "start.rate": 0.0, "wind.random_speed": [0.0, 0.0],
              "wind.random_gust": 0.0, "wind.turbulence": "none",
-             "task.w_spin": 30.0, "task.spin_window": 0.1, "task.spin_scale": 0.5}
+             "model.start_altitude": start_altitude,
+             "task.w_spin": 30.0, "task.spin_window": spin_window, "task.spin_scale": 0.5}
     env = gym.make("tombo/Hover-v0", preset="dragonfly", seconds=0.5, drag="random",
                    overrides=still).unwrapped
     assert env.action_space.shape == (18,) and env.setup.outputs == 18
@@ -144,7 +148,8 @@ def test_env_flies_the_anax_and_charges_the_natural_costs_per_step():
     rec = Recorder(env.flights, acts, env.setup.observations, env.setup.velocity_filter)
     result = ev.run(rec, 0.5, seed=5, wind=env.setup.wind, target=env.task.target,
                     stop_on_touch=True)
-    assert not result.touched[0] and n == env.setup.steps
+    landed = start_altitude < 1.0
+    assert result.touched[0] == landed and (n < env.setup.steps) == landed
     # the commands sent are the network's mapping of the same places in the ranges
     from tombo.controllers.ann import dragonfly_commands
 
@@ -154,11 +159,18 @@ def test_env_flies_the_anax_and_charges_the_natural_costs_per_step():
         hi > lo, hi - lo, 1.0)), rtol=0, atol=1e-12)
     terms = env.task.terms(result)
     assert list(terms)[-3:] == ["command_rate", "turn", "spin"]
+    natural = ("command_rate", "turn", "spin")
     for name, value in terms.items():
+        if landed and name not in natural:
+            continue  # the episode scores its state up to the touch only (as for Eq. 2)
         got = sum(i[f"reward_{name}"] for i in infos)
         assert got == pytest.approx(value[0], rel=1e-9, abs=1e-9), name
     assert terms["spin"][0] < 0 and terms["command_rate"][0] < 0  # they did cost something
-    assert sum(rewards) == pytest.approx(env.task.fitness(result)[0], rel=1e-12)
+    if landed:  # the steps left after the touch: the whole weights
+        left = env.setup.steps - n
+        assert infos[-1]["reward_turn"] <= -env.task.w_turn * left
+    else:
+        assert sum(rewards) == pytest.approx(env.task.fitness(result)[0], rel=1e-12)
 
 
 def single_rollout(seed, n_envs, steps, kwargs):

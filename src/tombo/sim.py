@@ -213,7 +213,7 @@ class Result:
     commands: np.ndarray | None = None
     # (P, T) the body's rate of turn about world up after each control step [rad/s]
     yaw_rate: np.ndarray | None = None
-    # (P, T) the heading after each control step [rad, in (-pi, pi]]: the body's x axis on the
+    # (P, T) the heading after each control step [rad, in [-pi, pi]]: the body's x axis on the
     # ground, from world x towards y (the spin term of tombo.tasks reads its net change)
     heading: np.ndarray | None = None
 

@@ -136,7 +136,7 @@ def add_inset_argument(p: argparse.ArgumentParser) -> None:
 
     p.add_argument("--inset", action=argparse.BooleanOptionalAction, default=None,
                    help="a close-up of the dragonfly (the follow camera) in the lower right "
-                        "corner (default: where a fixed or side view shows it narrower than "
+                        "corner (default: where the fixed view shows it narrower than "
                         f"{INSET_BELOW * 100:.0f}%% of the frame)")
 
 

@@ -126,7 +126,9 @@ class HoverEnv(FlightEnv):
     (``tombo.controllers.ann.dragonfly_commands``; ``setup.action_names`` names them): 0 the
     stroke frequency of all four wings, 1-16 each wing's amplitude, offset, attack on the
     down- and upstroke (fore left, fore right, hind left, hind right), 17 the hind wings'
-    phase lead (the fore wings lead by 0), each onto its range in ``tombo.wings``.
+    phase lead (the fore wings lead by 0), each onto its range in ``tombo.wings``. Action 0
+    is the middle of each range, not the preset's trim stroke (``network.dragonfly_trim``,
+    which its networks add before their output activation).
 
     ## Observation Space
     ``Box(float64)`` of the observation set ``observations`` (``tombo.observations`` has the
@@ -162,7 +164,9 @@ class HoverEnv(FlightEnv):
       ``w_spin``; the dragonfly preset's first two): ``reward_command_rate``,
       ``reward_turn``, ``reward_spin``, each step's share of ``tombo.tasks.base``'s costs
       (the commands' change since the last step, the rate of turn after it, the heading's
-      net change over the spin window once a whole window has been flown).
+      net change over the spin window, from the step after a whole window); a touch, which
+      ends the episode, adds the whole weights of the steps left to ``episode.seconds``, as
+      the task charges a landed flight (landing saves no cost).
 
     An episode's return is the task's fitness of the same flight up to the touch (training
     holds a landed flyer and goes on scoring its landing state; an episode ends there).

@@ -35,6 +35,7 @@ from tombo import observations, sim, variation, wings
 from tombo.controllers.ann import DRAGONFLY_OUTPUTS, dragonfly_commands
 from tombo.model import WINGS
 from tombo.observations import PATH_SETS
+from tombo.tasks.base import window_steps
 from tombo.wind import Wind, WindConfig, draw_winds
 
 UINT64 = np.uint64
@@ -173,7 +174,7 @@ class NaturalCosts:
         self.lo = ranges[..., 0]
         width = ranges[..., 1] - ranges[..., 0]
         self.width = np.where(width > 0.0, width, 1.0)
-        self.window = max(1, int(round(getattr(task, "spin_window", 1.0) / self.dt)))
+        self.window = window_steps(getattr(task, "spin_window", 1.0), self.dt)
         self.last = np.full((num, self.lo.size), np.nan)  # the last step's sent fractions
         self.raw = np.full(num, np.nan)  # the last heading as read
         self.correction = np.zeros(num)  # what unwrapping adds to it
@@ -331,7 +332,8 @@ class Flights:
     # ------------------------------------------------------------------ step
 
     def commands(self, actions: np.ndarray) -> np.ndarray:
-        """Actions (N, outputs) -> wing commands (N, 4, 3) (``to_commands``)."""
+        """Actions (N, outputs) -> wing commands (N, 4, 3), or (N, 4, 6) for 18 actions
+        (``to_commands``)."""
         a = np.asarray(actions, dtype=np.float64)
         if a.shape != (self.num, self.setup.outputs):
             raise ValueError(f"actions must be ({self.num}, {self.setup.outputs}), got {a.shape}")
@@ -358,6 +360,12 @@ class Flights:
             terms = self.scoring.terms(result)
             if self.natural.any:
                 terms.update(self.natural.step(commands, ev.qpos, ev.qvel, up, self.k, ids))
+                # a touch ends the episode: the steps left cost the whole weights, as the
+                # task charges a landed flight (tombo.tasks.base: landing saves nothing)
+                left = np.where(touched, self.setup.steps - self.k, 0)
+                for name, key in zip(("command_rate", "turn", "spin"), NATURAL, strict=True):
+                    if name in terms:
+                        terms[name] = terms[name] - self.natural.weights[key] * left
         stepped = stepping & ~failed
         for name in terms:
             terms[name] = np.where(stepped, terms[name], 0.0)

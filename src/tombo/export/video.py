@@ -52,8 +52,9 @@ AZIMUTH, ELEVATION = 135.0, -18.0
 FOVY = 45.0
 SIDE_MIN_WIDTH = 0.2          # the side camera shows the dragonfly at least 1/5 frame wide
 INSET_SIZE = 1.0 / 3.0        # the close-up inset: a third of the frame's width and height
-INSET_BELOW = 0.04            # a fixed or side view that shows the dragonfly narrower than this
-                              # fraction of the frame gets the inset (auto)
+INSET_BELOW = 0.04            # a fixed view that shows the dragonfly narrower than this
+                              # fraction of the frame gets the inset (auto; the side view
+                              # follows where it would show it smaller than SIDE_MIN_WIDTH)
 INSET_MARGIN, INSET_BORDER = 8, 2  # px: from the frame's corner; its light frame
 PATH_RGBA = (1.0, 0.85, 0.05, 1.0)
 PLANNED_COLORS = ((0.1, 0.75, 1.0, 1.0), (0.1, 0.45, 0.6, 1.0))  # tombo fly's path: passed, ahead
@@ -384,7 +385,8 @@ def _ffmpeg_writer(path: Path, width: int, height: int, fps: float):
 
 def wants_inset(cams: _Cameras, inset: bool | None) -> bool:
     """Whether the frames get the close-up inset: ``inset`` where given, else (auto) where a
-    camera that does not follow shows the dragonfly narrower than INSET_BELOW of the frame."""
+    camera that does not follow shows the dragonfly narrower than INSET_BELOW of the frame
+    (the fixed view of a flight of metres; the side view follows before that)."""
     if inset is not None:
         return bool(inset)
     return not cams.track and cams.apparent_width < INSET_BELOW
@@ -411,6 +413,20 @@ def _inset_size(width: int, height: int) -> tuple[int, int] | None:
     return iw, ih
 
 
+def _renderer(model, height: int, width: int):
+    """MuJoCo's offscreen renderer with room for the path's lines; ExportError saying how to
+    get OpenGL where it cannot start."""
+    import mujoco
+
+    try:
+        return mujoco.Renderer(model, height, width, max_geom=4 * MAX_PATH_POINTS + 500)
+    except Exception as e:
+        backend = os.environ.get("MUJOCO_GL") or "unset"
+        raise ExportError(f"MuJoCo's renderer could not start (MUJOCO_GL={backend}: {e})\n"
+                          "install OSMesa (apt-get install libosmesa6), or set MUJOCO_GL to "
+                          "osmesa or egl") from None
+
+
 def render(traj, out: str | os.PathLike, *, camera: str = "follow", fps: float = 30.0,
            width: int = 640, height: int = 480, speed: float = DEFAULT_SPEED,
            start: float | None = None, end: float | None = None, at: float | None = None,
@@ -424,8 +440,8 @@ def render(traj, out: str | os.PathLike, *, camera: str = "follow", fps: float =
     still's time (default: the middle of the range; a time outside it is an ExportError).
     estimate: render the first frame alone, timed, and say on stderr how long all will take
     (before the rest). inset: a close-up of the dragonfly (the follow camera) in the lower
-    right corner, a third of the frame; None (auto): where a fixed or side view shows it
-    narrower than INSET_BELOW of the frame (the real-size anax over a path of metres).
+    right corner, a third of the frame; None (auto): where the fixed view shows it narrower
+    than INSET_BELOW of the frame (the real-size anax over a path of metres).
     Returns the written path.
     """
     out = Path(out)
@@ -455,27 +471,22 @@ def render(traj, out: str | os.PathLike, *, camera: str = "follow", fps: float =
     flight = _Flight(traj, width, height)
     cams = _Cameras(traj, camera, width, height)
     close = _inset_size(width, height) if wants_inset(cams, inset) else None
+    if inset and close is None:
+        print(f"tombo: note: a {width}x{height} frame has no room for the close-up inset; "
+              "rendering without it", file=sys.stderr)
     if close is not None:
         close_cams = _Cameras(traj, "follow", *close)
     path_t, path_p = _path_points(traj)
     planned = planned_path(traj)  # the path a flight was asked to follow (tombo fly): cyan
     planned = None if planned is None else _thin(*planned)
-    try:
-        renderer = mujoco.Renderer(flight.model, height, width, max_geom=4 * MAX_PATH_POINTS + 500)
-    except Exception as e:
-        backend = os.environ.get("MUJOCO_GL") or "unset"
-        raise ExportError(f"MuJoCo's renderer could not start (MUJOCO_GL={backend}: {e})\n"
-                          "install OSMesa (apt-get install libosmesa6), or set MUJOCO_GL to "
-                          "osmesa or egl") from None
+    renderer = _renderer(flight.model, height, width)
     views = [(renderer, cams, height)]
     option = mujoco.MjvOption()
     writer = None
     tmp = out.with_name(out.name + ".part" + out.suffix)
     try:
         if close is not None:  # the close-up inset: its own renderer, of its size
-            views.append((mujoco.Renderer(flight.model, close[1], close[0],
-                                          max_geom=4 * MAX_PATH_POINTS + 500),
-                          close_cams, close[1]))
+            views.append((_renderer(flight.model, close[1], close[0]), close_cams, close[1]))
         for view, _, _ in views:
             view.scene.flags[mujoco.mjtRndFlag.mjRND_FOG] = 1
             view.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0

@@ -25,7 +25,7 @@ turn          - min(1, (r_i / turn_scale)^2), r_i the rate of turn about   w_tur
 spin          - s_i^2 / (s_i^2 + 1), s_i = (h_i - u_i) / spin_scale, h_i   w_spin
               the heading's net change over the last spin_window s per
               second, u_i the same of what the task asks (a path's way;
-              0 for a fixed point), from a whole window after the start
+              0 for a fixed point), from the step after a whole window
 ============  ===========================================================  ===============
 
 A bang-bang controller, whose commands jump between the ends of their ranges, pays up to
@@ -33,7 +33,8 @@ A bang-bang controller, whose commands jump between the ends of their ranges, pa
 steadily about the vertical) pays ``w_turn`` per step at turn_scale rad/s and beyond. The
 turn term reads the rate at each control step, so the body's yaw wobble at the wing beat
 counts as much as a steady turn; the spin term reads the heading's net change over a window of
-several beats (``sim.Result.heading``, unwrapped), so the wobble averages out and what is left
+many beats (``sim.Result.heading``, unwrapped), so that a wobble of amplitude A moves its rate
+by at most 2 A / spin_window (by nothing where the window holds whole beats) and what is left
 is the steady rotation: a hover that spins on the spot pays half of ``w_spin`` per step at
 spin_scale rad/s, and the cost rises smoothly towards the whole weight without a flat cap (a
 cap at a small rate made the turn term flat above it: docs/dragonfly.md). The costs count
@@ -109,13 +110,21 @@ def natural_terms(result, w_command_rate: float = 0.0, w_turn: float = 0.0,
     return terms
 
 
+def window_steps(window: float, dt: float) -> int:
+    """The whole number of control steps of ``dt`` nearest ``window`` seconds (at least one;
+    a half step rounds up, whether ``dt`` is the nominal step or a median of step times that
+    differs from it in the last digits)."""
+    return max(1, int(np.floor(window / dt + 0.5 + 1e-9)))
+
+
 def window_rate(time: np.ndarray, angle: np.ndarray, window: float) -> np.ndarray:
     """(P, T) the net change per second of ``angle`` (P, T; unwrapped) over the last
-    ``window`` seconds before each step's end, the whole number of control steps nearest it
-    (at least one); NaN for the steps less than a whole window after the start."""
+    ``window`` seconds before each step's end (``window_steps`` control steps); NaN up to and
+    including the step a whole window after the start (the angle before the first step is
+    not recorded)."""
     t = np.asarray(time, dtype=np.float64)
     dt = float(np.median(np.diff(t))) if len(t) > 1 else float(t[0])
-    w = max(1, int(round(window / dt)))
+    w = window_steps(window, dt)
     rate = np.full(angle.shape, np.nan)
     if len(t) > w:
         rate[:, w:] = (angle[:, w:] - angle[:, :-w]) / (t[w:] - t[:-w])

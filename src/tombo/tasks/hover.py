@@ -92,8 +92,9 @@ class AltitudeTask(Task):
     w_spin: float = 0.0
     """Beyond the seed: a cost of w_spin x s^2 / (s^2 + 1) per airborne control step, s the
     heading's net change over the last spin_window s, per second, less the task's own (a
-    path's way; 0 for a point), over spin_scale (no spinning on the spot; the beat's wobble
-    averages out; after the touch: w_spin); 0: none."""
+    path's way; 0 for a point), over spin_scale (no spinning on the spot; a wobble of amplitude
+    A at the beat moves the rate by at most 2 A / spin_window; after the touch: w_spin); 0:
+    none."""
     spin_scale: float = 1.0
     """[rad/s] the steady rate of turn that costs half of w_spin."""
     spin_window: float = 1.0

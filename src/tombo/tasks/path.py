@@ -50,7 +50,7 @@ import types
 import numpy as np
 
 from tombo import paths
-from tombo.tasks.base import window_rate
+from tombo.tasks.base import window_rate, window_steps
 from tombo.tasks.hover import AltitudeTask, altitude_terms, gate
 from tombo.tasks.station import W3
 
@@ -177,7 +177,7 @@ class PathTask(AltitudeTask):
         target = self.points(result)
         t = result.time
         dt = float(np.median(np.diff(t))) if len(t) > 1 else float(t[0])
-        w = max(1, int(round(self.spin_window / dt)))
+        w = window_steps(self.spin_window, dt)
         way = np.zeros(target.shape[:2] + (2,))
         way[:, w:] = target[:, w:, :2] - target[:, :-w, :2]
         moves = np.hypot(way[..., 0], way[..., 1]) > 1e-3 * w * dt
