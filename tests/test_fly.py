@@ -170,3 +170,22 @@ def test_train_preset_pilot_gives_a_pilot_that_tombo_fly_flies(inputs, capsys, t
     code, report, _ = _fly(capsys, run, "--path", inputs["path"], "-o", tmp_path / "f.npz",
                            "--duration", "0.2")
     assert code == 0 and report["flown_as"] == "a path pilot"
+
+
+def test_the_shipped_pilot_flies_the_example_paths(capsys, tmp_path):
+    """src/tombo/shipped/pilot.npz (trained by tombo train --preset pilot, its command in
+    shipped/README.md) flies examples/eight.csv and helix.csv as a path pilot: the files load
+    (checksum, config), the paths are the closed forms they claim, and the pilot stays up."""
+    from importlib import resources
+    from pathlib import Path
+
+    pilot = resources.files("tombo") / "shipped" / "pilot.npz"
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    for name, made in (("eight.csv", paths.figure_eight()), ("helix.csv", paths.helix())):
+        shipped = paths.load(examples / name)
+        np.testing.assert_allclose(shipped.points, made.points, atol=1e-6)  # 6 decimals
+        code, report, err = _fly(capsys, pilot, "--path", examples / name, "-o",
+                                 tmp_path / f"{name}.npz", "--duration", "2")
+        assert code == 0, err
+        assert report["flown_as"] == "a path pilot" and report["airtime_s"] == 2.0
+        assert report["upside_down_fraction"] == 0.0
