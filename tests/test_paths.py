@@ -65,7 +65,11 @@ def test_a_too_fast_segment_says_how_fast_and_the_fix():
         paths.parse_csv(text, "p.csv", max_speed=3.0, why=" (the pilot's)")
     message = str(e.value)
     assert "line 3 to line 4: 5 m/s, faster than 3 m/s (the pilot's)" in message
-    assert "at least 1.67 s" in message  # 5 m at 3 m/s
+    assert "at least 1.667 s" in message  # 5 m at 3 m/s
+    # just over the limit (the climbing helix at 1 m/s around and 0.1 m/s up: 1.005 m/s):
+    # the speed shown differs from the limit
+    with pytest.raises(paths.PathError, match=r"1\.005 m/s, faster than 1 m/s"):
+        paths.parse_csv("t,x,y,z\n0,0,0,10\n1,1,0,10.1\n", max_speed=1.0)
 
 
 def test_load_checks_the_file(tmp_path):

@@ -135,8 +135,8 @@ def check(t: np.ndarray, points: np.ndarray, where: list[str], name: str,
             i = int(fast[0])
             need = np.linalg.norm(points[i + 1] - points[i]) / max_speed
             raise PathError(
-                f"{name}, {where[i]} to {where[i + 1]}: {speeds[i]:.3g} m/s, faster than "
-                f"{max_speed:g} m/s{why}\ngive that segment at least {need:.3g} s (move its "
+                f"{name}, {where[i]} to {where[i + 1]}: {speeds[i]:.4g} m/s, faster than "
+                f"{max_speed:g} m/s{why}\ngive that segment at least {need:.4g} s (move its "
                 "times apart)")
     return path
 
