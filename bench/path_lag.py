@@ -8,8 +8,10 @@ point at each recorded frame after the first ``SETTLE`` seconds into three parts
 (``track_errors``): along the path's horizontal velocity (negative: behind the point, a lag),
 across it (positive: to the left of the way, so inside a turn to the left such as the
 helix's) and vertical (positive: above). Prints one line per pilot and test, each part's mean
-and standard deviation [m], and the lag in seconds (the mean along-track offset over the
-path's speed); ``--out`` writes them as JSON.
+and standard deviation [m], the lag in seconds (the mean along-track offset over the path's
+speed) and the drift of the along-track and vertical parts [m per minute] (``drift``: their
+least-squares slope over the flight: an offset that keeps growing, a pilot a little slow or
+a little low all along, rather than one that holds); ``--out`` writes them as JSON.
 """
 
 from __future__ import annotations
@@ -43,6 +45,15 @@ def track_errors(position: np.ndarray, point: np.ndarray, velocity: np.ndarray):
     return np.stack([(e[:, :2] * tangent).sum(1), (e[:, :2] * left).sum(1), e[:, 2]])
 
 
+def drift(time: np.ndarray, part: np.ndarray) -> float:
+    """The least-squares slope of ``part`` (N,) over ``time`` (N,) [m per minute], NaN left
+    out (0 with fewer than two points)."""
+    ok = np.isfinite(part)
+    if ok.sum() < 2:
+        return 0.0
+    return 60.0 * float(np.polyfit(time[ok], part[ok], 1)[0])
+
+
 def measure(source) -> dict:
     """Each test's along / cross / vertical mean and sd [m] and the lag [s] for one pilot."""
     ready = pilot.prepare(source)
@@ -60,7 +71,9 @@ def measure(source) -> dict:
                         for k, x in zip(("along", "cross", "vertical"), parts, strict=True)},
                      **{f"{k}_sd_m": round(float(np.nanstd(x)), 4)
                         for k, x in zip(("along", "cross", "vertical"), parts, strict=True)},
-                     "lag_s": round(-float(np.nanmean(parts[0])) / speed, 3)}
+                     "lag_s": round(-float(np.nanmean(parts[0])) / speed, 3),
+                     "along_drift_m_per_min": round(drift(traj.time[keep], parts[0]), 3),
+                     "vertical_drift_m_per_min": round(drift(traj.time[keep], parts[2]), 3)}
     return out
 
 
@@ -77,7 +90,8 @@ def main() -> int:
                   f"{r['along_mean_m']:+.2f} (sd {r['along_sd_m']:.2f}), cross "
                   f"{r['cross_mean_m']:+.2f} ({r['cross_sd_m']:.2f}), vertical "
                   f"{r['vertical_mean_m']:+.2f} ({r['vertical_sd_m']:.2f}) m; lag "
-                  f"{r['lag_s']:.2f} s", flush=True)
+                  f"{r['lag_s']:.2f} s; drift along {r['along_drift_m_per_min']:+.2f}, "
+                  f"vertical {r['vertical_drift_m_per_min']:+.2f} m/min", flush=True)
     if args.out:
         write_text(args.out, json.dumps(results, indent=1) + "\n")
     return 0

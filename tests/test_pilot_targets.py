@@ -5,6 +5,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from tombo import paths
 
@@ -87,3 +88,13 @@ def test_the_track_errors_split_the_offset_along_across_and_up():
     # a path that stands still has no way to be behind on
     still = pl.track_errors(np.ones((2, 3)), np.zeros((2, 3)), np.zeros((2, 3)))
     assert np.isnan(still[:2]).all() and np.array_equal(still[2], [1.0, 1.0])
+
+
+def test_drift_is_the_offsets_growth_per_minute():
+    t = np.linspace(5.0, 60.0, 551)
+    # 1.5 cm/s further behind every second, with a beat's wobble that does not grow
+    behind = -0.015 * (t - 5.0) + 0.05 * np.sin(2 * np.pi * t)
+    assert pl.drift(t, behind) == pytest.approx(-0.9, abs=0.01)  # 0.9 m per minute
+    assert pl.drift(t, np.full_like(t, -0.3)) == pytest.approx(0.0, abs=1e-12)  # one that holds
+    assert pl.drift(t, np.where(t > 30, np.nan, 0.01 * t)) == pytest.approx(0.6, rel=1e-9)
+    assert pl.drift(t[:1], behind[:1]) == 0.0
