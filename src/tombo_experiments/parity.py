@@ -72,7 +72,7 @@ class Variation:
 # then, over 5 too, the clipped outputs (as faithful, longer at p 0.049 alone) and the binary
 # tournament (one of its 3 flew the whole test); then the clipped outputs over all 10 (2 of its
 # 5 reached ~90 s), the 60.6 Hz control (p 0.013 over 5, short of Holm's correction) and the
-# held twist; the rest to 10 as the budget allows.
+# held twist; then sigma 0.1; the rest to 10 as the budget allows.
 VARIATIONS = (
     Variation("cd2", {"air.cd": 2.0}, "drag coefficient C_D (Eq. 1 names it, gives no value)",
               "1.2: a square flat plate broadside to the flow (1.17-1.28)",
@@ -104,7 +104,7 @@ VARIATIONS = (
     Variation("sigma01", {"ga.mutation_sigma": 0.1}, "GA mutation step (gaussian sigma)",
               "0.3: a third of a weight's initial spread, N(0, 1)",
               "0.1: a finer step (a tenth of that spread), the mutation's other local reading",
-              True, 5),
+              True, 10),
     Variation("held-twist", {"model.twist_law": "held"}, "the twist law",
               "rowing: tau the upstroke's feathering angle (flat down, feathered up)",
               "held: tau the wing's angle about its span axis, held through the stroke (the "
