@@ -72,7 +72,7 @@ class Variation:
 # then, over 5 too, the clipped outputs (as faithful, longer at p 0.049 alone) and the binary
 # tournament (one of its 3 flew the whole test); then the clipped outputs over all 10 (2 of its
 # 5 reached ~90 s), the 60.6 Hz control (p 0.013 over 5, short of Holm's correction) and the
-# held twist; then sigma 0.1; the rest to 10 as the budget allows.
+# held twist; then sigma 0.1 and the binary tournament; the rest to 10 as the budget allows.
 VARIATIONS = (
     Variation("cd2", {"air.cd": 2.0}, "drag coefficient C_D (Eq. 1 names it, gives no value)",
               "1.2: a square flat plate broadside to the flow (1.17-1.28)",
@@ -100,7 +100,7 @@ VARIATIONS = (
     Variation("tournament2", {"ga.tournament_size": 2}, "GA tournament size",
               "3 (moderate pressure: the best is a parent ~3x as often as the average)",
               "2: the binary tournament, the commonest (Goldberg & Deb 1991), gentler pressure",
-              True, 5),
+              True, 10),
     Variation("sigma01", {"ga.mutation_sigma": 0.1}, "GA mutation step (gaussian sigma)",
               "0.3: a third of a weight's initial spread, N(0, 1)",
               "0.1: a finer step (a tenth of that spread), the mutation's other local reading",
