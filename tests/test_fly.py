@@ -175,7 +175,8 @@ def test_train_preset_pilot_gives_a_pilot_that_tombo_fly_flies(inputs, capsys, t
 def test_the_shipped_pilot_flies_the_example_paths(capsys, tmp_path):
     """src/tombo/shipped/pilot.npz (trained by tombo train --preset pilot, its command in
     shipped/README.md) flies examples/eight.csv and helix.csv as a path pilot: the files load
-    (checksum, config), the paths are the closed forms they claim, and the pilot stays up."""
+    (checksum, config), the paths are the closed forms they claim, and the pilot stays up (the
+    first pilot shipped fell from the eight at this drag seed)."""
     from importlib import resources
     from pathlib import Path
 
@@ -184,8 +185,11 @@ def test_the_shipped_pilot_flies_the_example_paths(capsys, tmp_path):
     for name, made in (("eight.csv", paths.figure_eight()), ("helix.csv", paths.helix())):
         shipped = paths.load(examples / name)
         np.testing.assert_allclose(shipped.points, made.points, atol=1e-6)  # 6 decimals
+        # the README's command (drag seed 0, the default): the whole eight, 60 s, stays up
+        length = ["--duration", "2"] if name == "helix.csv" else []
         code, report, err = _fly(capsys, pilot, "--path", examples / name, "-o",
-                                 tmp_path / f"{name}.npz", "--duration", "2")
+                                 tmp_path / f"{name}.npz", *length)
         assert code == 0, err
-        assert report["flown_as"] == "a path pilot" and report["airtime_s"] == 2.0
+        assert report["flown_as"] == "a path pilot"
+        assert report["airtime_s"] == report["duration_s"] == (2.0 if length else 60.0)
         assert report["upside_down_fraction"] == 0.0
