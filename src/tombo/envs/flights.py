@@ -159,7 +159,8 @@ def to_commands(actions: np.ndarray, ranges: np.ndarray) -> np.ndarray:
     return lo + y * (hi - lo)
 
 
-NATURAL = ("w_command_rate", "w_turn", "w_spin")  # the task's costs over control steps
+# the task's costs over control steps: term -> its weight's key
+NATURAL = {"command_rate": "w_command_rate", "turn": "w_turn", "spin": "w_spin"}
 
 
 class NaturalCosts:
@@ -170,7 +171,7 @@ class NaturalCosts:
 
     def __init__(self, task, num: int, ranges: np.ndarray, control_dt: float):
         self.task, self.dt = task, float(control_dt)
-        self.weights = {k: float(getattr(task, k, 0.0)) for k in NATURAL}
+        self.weights = {term: float(getattr(task, key, 0.0)) for term, key in NATURAL.items()}
         self.lo = ranges[..., 0]
         width = ranges[..., 1] - ranges[..., 0]
         self.width = np.where(width > 0.0, width, 1.0)
@@ -191,21 +192,23 @@ class NaturalCosts:
         self.headings[ids] = np.nan
 
     def step(self, commands: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, up: np.ndarray,
-             k: np.ndarray, ids: np.ndarray) -> dict[str, np.ndarray]:
+             k: np.ndarray, ids: np.ndarray, left: np.ndarray) -> dict[str, np.ndarray]:
         """The costs of the control step just flown (N,) each, those of non-zero weight;
-        ``k`` (N,) the steps flown this episode, ``ids`` the flights that flew this one."""
+        ``k`` (N,) the steps flown this episode, ``ids`` the flights that flew this one,
+        ``left`` (N,) the steps a touch leaves of the episode (0 without one): a touch ends
+        the episode, and they cost the whole weights, as the task charges a landed flight
+        (``tombo.tasks.base``: landing saves nothing)."""
         n, t = len(k), self.task
-        terms = {}
-        if self.weights["w_command_rate"]:
+        costs = {}  # each term's cost of this step, as a fraction of its weight
+        if self.weights["command_rate"]:
             sent = ((commands - self.lo) / self.width).reshape(n, -1)
             change = np.mean((sent - self.last) ** 2, axis=1)
-            cost = np.where(np.isnan(self.last).any(axis=1), 0.0, change)  # the first: none
-            self.last[ids] = sent[ids]
-            terms["command_rate"] = -self.weights["w_command_rate"] * cost
-        if self.weights["w_turn"]:
+            costs["command_rate"] = np.where(np.isnan(self.last).any(axis=1), 0.0, change)
+            self.last[ids] = sent[ids]  # (the first step has no last command: no cost)
+        if self.weights["turn"]:
             rate = np.einsum("pi,pi->p", up, qvel[:, 3:6])
-            terms["turn"] = -self.weights["w_turn"] * np.minimum((rate / t.turn_scale) ** 2, 1.0)
-        if self.weights["w_spin"]:
+            costs["turn"] = np.minimum((rate / t.turn_scale) ** 2, 1.0)
+        if self.weights["spin"]:
             cos_yaw, sin_yaw = observations.heading(qpos)
             raw = np.arctan2(sin_yaw, cos_yaw)
             dd = raw - self.raw
@@ -219,9 +222,8 @@ class NaturalCosts:
             w = self.window
             span = k * self.dt - (k - w) * self.dt
             s2 = ((headings[:, -1] - headings[:, 0]) / span / t.spin_scale) ** 2
-            spin = np.where((k > w) & np.isfinite(s2), s2 / (s2 + 1.0), 0.0)
-            terms["spin"] = -self.weights["w_spin"] * spin
-        return terms
+            costs["spin"] = np.where((k > w) & np.isfinite(s2), s2 / (s2 + 1.0), 0.0)
+        return {name: -self.weights[name] * (cost + left) for name, cost in costs.items()}
 
 
 @dataclasses.dataclass
@@ -255,7 +257,7 @@ class Flights:
         self.natural = NaturalCosts(setup.task, self.num, self.ranges, setup.control_dt)
         # the task's terms of one step, the costs over steps taken out (self.natural has them)
         self.scoring = dataclasses.replace(setup.task, **{
-            k: 0.0 for k in NATURAL if getattr(setup.task, k, 0.0)})
+            k: 0.0 for k in NATURAL.values() if getattr(setup.task, k, 0.0)})
         self.obs_size = observations.size(setup.observations)
         c = setup.config
         self.vary_start = any(v > 0 for v in c["start"].values())
@@ -359,13 +361,9 @@ class Flights:
         with np.errstate(all="ignore"):
             terms = self.scoring.terms(result)
             if self.natural.any:
-                terms.update(self.natural.step(commands, ev.qpos, ev.qvel, up, self.k, ids))
-                # a touch ends the episode: the steps left cost the whole weights, as the
-                # task charges a landed flight (tombo.tasks.base: landing saves nothing)
                 left = np.where(touched, self.setup.steps - self.k, 0)
-                for name, key in zip(("command_rate", "turn", "spin"), NATURAL, strict=True):
-                    if name in terms:
-                        terms[name] = terms[name] - self.natural.weights[key] * left
+                terms.update(self.natural.step(commands, ev.qpos, ev.qvel, up, self.k, ids,
+                                               left))
         stepped = stepping & ~failed
         for name in terms:
             terms[name] = np.where(stepped, terms[name], 0.0)

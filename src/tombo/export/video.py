@@ -474,8 +474,6 @@ def render(traj, out: str | os.PathLike, *, camera: str = "follow", fps: float =
     if inset and close is None:
         print(f"tombo: note: a {width}x{height} frame has no room for the close-up inset; "
               "rendering without it", file=sys.stderr)
-    if close is not None:
-        close_cams = _Cameras(traj, "follow", *close)
     path_t, path_p = _path_points(traj)
     planned = planned_path(traj)  # the path a flight was asked to follow (tombo fly): cyan
     planned = None if planned is None else _thin(*planned)
@@ -486,7 +484,8 @@ def render(traj, out: str | os.PathLike, *, camera: str = "follow", fps: float =
     tmp = out.with_name(out.name + ".part" + out.suffix)
     try:
         if close is not None:  # the close-up inset: its own renderer, of its size
-            views.append((_renderer(flight.model, close[1], close[0]), close_cams, close[1]))
+            views.append((_renderer(flight.model, close[1], close[0]),
+                          _Cameras(traj, "follow", *close), close[1]))
         for view, _, _ in views:
             view.scene.flags[mujoco.mjtRndFlag.mjRND_FOG] = 1
             view.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0

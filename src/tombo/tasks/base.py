@@ -110,6 +110,13 @@ def natural_terms(result, w_command_rate: float = 0.0, w_turn: float = 0.0,
     return terms
 
 
+def step_length(time: np.ndarray) -> float:
+    """The control step [s] of a record's step end times (the median step; the one time
+    itself for a record of one step)."""
+    t = np.asarray(time, dtype=np.float64)
+    return float(np.median(np.diff(t))) if len(t) > 1 else float(t[0])
+
+
 def window_steps(window: float, dt: float) -> int:
     """The whole number of control steps of ``dt`` nearest ``window`` seconds (at least one;
     a half step rounds up, whether ``dt`` is the nominal step or a median of step times that
@@ -123,8 +130,7 @@ def window_rate(time: np.ndarray, angle: np.ndarray, window: float) -> np.ndarra
     including the step a whole window after the start (the angle before the first step is
     not recorded)."""
     t = np.asarray(time, dtype=np.float64)
-    dt = float(np.median(np.diff(t))) if len(t) > 1 else float(t[0])
-    w = window_steps(window, dt)
+    w = window_steps(window, step_length(t))
     rate = np.full(angle.shape, np.nan)
     if len(t) > w:
         rate[:, w:] = (angle[:, w:] - angle[:, :-w]) / (t[w:] - t[:-w])

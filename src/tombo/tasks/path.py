@@ -50,7 +50,7 @@ import types
 import numpy as np
 
 from tombo import paths
-from tombo.tasks.base import window_rate, window_steps
+from tombo.tasks.base import step_length, window_rate, window_steps
 from tombo.tasks.hover import AltitudeTask, altitude_terms, gate
 from tombo.tasks.station import W3
 
@@ -146,8 +146,7 @@ class PathTask(AltitudeTask):
         window after the start (module docstring), (P,): a landed flyer's held state earns
         nothing, even where the path stands still."""
         t = result.time
-        dt = float(np.median(np.diff(t))) if len(t) > 1 else float(t[0])
-        w = max(1, int(round(self.velocity_window / dt)))
+        w = max(1, int(round(self.velocity_window / step_length(t))))
         if len(t) <= w:
             return np.zeros(len(result.altitude))
         pos = np.concatenate([result.horizontal, result.altitude[..., None]], axis=2)
@@ -176,7 +175,7 @@ class PathTask(AltitudeTask):
         first one; NaN (no cost) for the first two windows, 0 for a point that never moves."""
         target = self.points(result)
         t = result.time
-        dt = float(np.median(np.diff(t))) if len(t) > 1 else float(t[0])
+        dt = step_length(t)
         w = window_steps(self.spin_window, dt)
         way = np.zeros(target.shape[:2] + (2,))
         way[:, w:] = target[:, w:, :2] - target[:, :-w, :2]
