@@ -42,7 +42,7 @@ def test_check_env_passes(env_id):
 
 
 def test_registered_and_make_vec_gives_the_native_vector_env():
-    assert tombo.envs.IDS == ["tombo/Hover-v0", "tombo/Station-v0"]
+    assert tombo.envs.IDS == ["tombo/Hover-v0", "tombo/Station-v0", "tombo/Path-v0"]
     envs = gym.make_vec("tombo/Hover-v0", num_envs=3, seconds=0.1)
     assert isinstance(envs, FlightVectorEnv)
     assert envs.metadata["autoreset_mode"] is gym.vector.AutoresetMode.NEXT_STEP
@@ -64,6 +64,20 @@ class Recorder:
     def __call__(self, obs):
         self.seen.append(obs[0].copy())
         return self.flights.commands(self.acts[len(self.seen) - 1][None])
+
+
+def play(env, obs, acts):
+    """Step ``env`` from its first observation ``obs`` under ``acts`` to the episode's end:
+    the observations each step was taken from, the rewards, the infos."""
+    seen, rewards, infos = [obs], [], []
+    for a in acts:
+        obs, r, terminated, truncated, info = env.step(a)
+        rewards.append(r)
+        infos.append(info)
+        if terminated or truncated:
+            break
+        seen.append(obs)
+    return seen, rewards, infos
 
 
 # (turbulence in still air: tombo.wind warns that the frozen field is carried past slowly)
@@ -135,14 +149,7 @@ def test_env_flies_the_anax_and_charges_the_natural_costs_per_step(start_altitud
     assert names[1:5] == ("fore_left_amplitude", "fore_left_offset", "fore_left_attack_down",
                           "fore_left_attack_up")
     acts = actions(np.random.default_rng(2), env.setup.steps, 18)
-    env.reset(seed=5)
-    rewards, infos = [], []
-    for a in acts:
-        _, r, terminated, truncated, info = env.step(a)
-        rewards.append(r)
-        infos.append(info)
-        if terminated or truncated:
-            break
+    _, rewards, infos = play(env, env.reset(seed=5)[0], acts)
     n = len(rewards)
     ev = sim.Evaluator(env.setup.model, 1, threads=1)
     rec = Recorder(env.flights, acts, env.setup.observations, env.setup.velocity_filter)
@@ -171,6 +178,96 @@ def test_env_flies_the_anax_and_charges_the_natural_costs_per_step(start_altitud
         assert infos[-1]["reward_turn"] <= -env.task.w_turn * left
     else:
         assert sum(rewards) == pytest.approx(env.task.fitness(result)[0], rel=1e-12)
+
+
+@FROZEN
+@pytest.mark.parametrize("given", [False, True])
+def test_path_env_flies_what_the_evaluator_flies_along_the_path(given, tmp_path):
+    """tombo/Path-v0: a random path drawn from the start point (a random start, 10 m up), or
+    a given one from a file (low down: the flight lands on it): the observations, with the
+    path's point and velocities (now and ahead), are Evaluator.run's flight along the same
+    path (tombo.paths.Guide) under the same actions; the per-step rewards (position,
+    velocity over a window, the spin cost against the heading rate the path asks) sum to the
+    task's terms of that flight, and the info's distances to path_rmse_m."""
+    from tombo import paths
+    from tombo.tasks.path import path_metrics
+
+    overrides = {"wind.random_speed": [0.0, 0.0], "wind.random_gust": 0.0,
+                 "wind.turbulence": "none", "network.observations": "path_ahead",
+                 "task.w_velocity": 50.0, "task.velocity_window": 0.1,
+                 "task.w_spin": 30.0, "task.spin_window": 0.05, "task.spin_scale": 0.5,
+                 "task.w_command_rate": 20.0, "task.path_legs": [0.2, 0.4],
+                 "task.path_speed": [0.5, 1.0], "task.path_hover": 0.3}
+    seconds = 0.6 if given else 1.6  # (a random path holds its start for its first second)
+    kwargs = dict(seconds=seconds, drag="random", overrides=overrides)
+    if given:
+        f = tmp_path / "turn.csv"
+        f.write_text("t,x,y,z\n0,0,0,0.1\n0.3,0.3,0,0.1\n0.6,0.3,0.3,0.12\n")
+        kwargs["path"] = str(f)
+    env = gym.make("tombo/Path-v0", **kwargs).unwrapped
+    assert env.observation_space.shape == (24,) and env.setup.steps == round(seconds / 0.01)
+    obs, info = env.reset(seed=3)
+    path = info["path"]
+    assert isinstance(path, paths.FlightPath)
+    if given:
+        assert path.name.endswith("turn.csv")
+    np.testing.assert_array_equal(env.flights.ev.qpos[0, :3], path.start)  # from its start
+    start = (env.flights.ev.qpos[:1].copy(), env.flights.ev.qvel[:1].copy())
+    acts = actions(np.random.default_rng(4), env.setup.steps, 18)
+    seen, rewards, infos = play(env, obs, acts)
+    n = len(rewards)
+    ev = sim.Evaluator(env.setup.model, 1, threads=1)
+    rec = Recorder(env.flights, acts, "path_ahead", env.setup.velocity_filter)
+    guide = paths.Guide.sample([path], env.setup.control_dt, seconds)
+    result = ev.run(rec, seconds, seed=3, wind=env.setup.wind, target=guide, start=start,
+                    stop_on_touch=True)
+    np.testing.assert_array_equal(np.array(seen), np.array(rec.seen)[:n])
+    assert np.abs(np.array(seen)[:, 18:24]).max() > 0.1  # the path moved, and it was seen
+    landed = bool(result.touched[0])
+    assert landed == given and (n < env.setup.steps) == landed
+    terms = env.task.terms(result)
+    assert {"position", "velocity", "spin", "command_rate"} <= set(terms)
+    assert terms["velocity"][0] > 0 and terms["spin"][0] < 0
+    over_steps = ("velocity", "command_rate", "turn", "spin")  # the airborne steps' own
+    for name, value in terms.items():
+        if landed and name not in over_steps:
+            continue  # the episode scores its state up to the touch only
+        got = sum(i[f"reward_{name}"] for i in infos)
+        assert got == pytest.approx(value[0], rel=1e-9, abs=1e-9), name
+    distance = np.array([i["path_distance_m"] for i in infos])
+    assert np.sqrt(np.mean(distance**2)) == pytest.approx(
+        path_metrics(result)["path_rmse_m"][0], rel=1e-12)
+    if not landed:
+        assert sum(rewards) == pytest.approx(env.task.fitness(result)[0], rel=1e-12)
+
+
+def test_path_env_takes_a_path_per_episode_and_refuses_what_follows_none():
+    """reset(options={"path": ...}) flies another path that episode (the vector env: one per
+    flight); a fixed-point task refuses a path and the path observations, naming the fix."""
+    from tombo import paths
+
+    line = paths.FlightPath(np.array([0.0, 1.0]), np.array([[1.0, 2.0, 10.0],
+                                                           [2.0, 2.0, 10.0]]), "line")
+    env = gym.make("tombo/Path-v0", seconds=0.05).unwrapped
+    _, info = env.reset(seed=0, options={"path": line})
+    assert info["path"] is line
+    np.testing.assert_array_equal(env.flights.ev.qpos[0, :3], [1.0, 2.0, 10.0])
+    _, info = env.reset(seed=0)  # the next episode draws its own again
+    assert info["path"] is not line
+    np.testing.assert_array_equal(info["path"].start, env.flights.ev.qpos[0, :3])
+    envs = gym.make_vec("tombo/Path-v0", num_envs=2, seconds=0.05)
+    _, info = envs.reset(seed=0, options={"path": [line, None]})
+    assert info["path"][0] is line and info["path"][1] is not line
+    _, _, _, _, info = envs.step(np.zeros((2, 18)))
+    assert info["_path_distance_m"].all() and np.isfinite(info["path_distance_m"]).all()
+    with pytest.raises(ValueError, match="follows no path"):
+        gym.make("tombo/Hover-v0").unwrapped.reset(options={"path": line})
+    with pytest.raises(ConfigError, match="tombo/Path-v0"):
+        gym.make("tombo/Hover-v0", observations="path")
+    with pytest.raises(TypeError, match="FlightPath"):
+        gym.make("tombo/Path-v0", path=[[0, 0, 0, 10]])
+    with pytest.raises(paths.PathError, match="csv or .json"):
+        gym.make("tombo/Path-v0", path="flight.txt")
 
 
 def single_rollout(seed, n_envs, steps, kwargs):

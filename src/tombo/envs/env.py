@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import os
+
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from tombo import sim
+from tombo import paths, sim
 from tombo.envs.flights import Flights, Setup, observation_bounds
 
 RENDER_SIZE = (480, 480)  # (width, height) of a frame [pixels]
@@ -19,10 +21,23 @@ def spaces_of(setup: Setup) -> tuple[spaces.Box, spaces.Box]:
             spaces.Box(-1.0, 1.0, (setup.outputs,), dtype=np.float64))
 
 
+def as_path(path) -> paths.FlightPath | None:
+    """A path to follow: a ``tombo.paths.FlightPath``, or a .csv or .json file of one (``tombo
+    fly``'s; ``tombo.paths.PathError`` naming the problem), or None."""
+    if path is None or isinstance(path, paths.FlightPath):
+        return path
+    if isinstance(path, str | os.PathLike):
+        return paths.load(path)
+    raise TypeError(f"path must be a tombo.paths.FlightPath or a .csv/.json file of one, got "
+                    f"{type(path).__name__}")
+
+
 def step_info(step, i: int, time: float) -> dict:
     """Flight ``i``'s info after a control step: each reward term, the state it was scored on."""
     info = {f"reward_{name}": float(value[i]) for name, value in step.terms.items()}
     info.update(time=time, touched=bool(step.touched[i]), failed=bool(step.failed[i]))
+    if step.distance is not None:
+        info["path_distance_m"] = float(step.distance[i])
     if i in step.messages:
         info["failure"] = step.messages[i]
     return info
@@ -38,11 +53,14 @@ class FlightEnv(gym.Env):
                  observations: str | None = None, wind=None, turbulence: str | None = None,
                  drag: str | None = None, seconds: float | None = None,
                  outputs: int | None = None, overrides: dict | None = None,
-                 render_mode: str | None = None, width: int = RENDER_SIZE[0],
+                 path=None, render_mode: str | None = None, width: int = RENDER_SIZE[0],
                  height: int = RENDER_SIZE[1], threads: int = 1):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or "
                              f"None, got {render_mode!r}")
+        self.path = as_path(path)
+        if self.path is not None and seconds is None:  # the path's duration
+            seconds = self.path.duration
         self.setup = Setup.resolve(task, preset=preset, flyer=flyer, observations=observations,
                                    wind=wind, turbulence=turbulence, drag=drag,
                                    seconds=seconds, outputs=outputs, overrides=overrides)
@@ -62,11 +80,17 @@ class FlightEnv(gym.Env):
         return self.setup.task
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """A new episode; ``options={"path": path}`` (a path task's): follow this path (a
+        ``tombo.paths.FlightPath`` or a file of one) instead of the environment's."""
         super().reset(seed=seed)
+        path = as_path((options or {}).get("path")) or self.path
         sim_seed = None if seed is None else int(sim.individual_seeds(seed, 1)[0])
-        self.flights.reset(np.zeros(1, dtype=np.intp), [self.np_random], [sim_seed])
+        self.flights.reset(np.zeros(1, dtype=np.intp), [self.np_random], [sim_seed], [path])
         self._ready = True
-        return self.flights.obs[0].copy(), {"sim_seed": int(self.flights.seeds[0])}
+        info = {"sim_seed": int(self.flights.seeds[0])}
+        if self.flights.follows:
+            info["path"] = self.flights.flown[0]
+        return self.flights.obs[0].copy(), info
 
     def step(self, action):
         if not self._ready:
@@ -250,4 +274,74 @@ class StationEnv(FlightEnv):
 
     def __init__(self, **kwargs):
         kwargs.setdefault("task", "station")
+        super().__init__(**kwargs)
+
+
+class PathEnv(FlightEnv):
+    """
+    ## Description
+    Path following: fly along a path of points in time, upright (``tombo.tasks.path``, beyond
+    the seed; the pilot preset's task, which ``tombo train --preset pilot`` trains and
+    ``tombo fly`` flies). Each episode draws a random path from the flight's start point, as
+    training draws them (``task.path_*``: legs of random length, speed, turn and climb, a share
+    holding their point; ``tombo.paths.random_paths``), or follows a given one (``path``). By
+    default the pilot preset's settings: the real-size anax (18 actions), its observations
+    (``"path"``), winds, turbulence and gusts drawn per episode, 15 s episodes.
+
+    ## Action Space
+    As ``HoverEnv`` for the anax: ``Box(-1, 1, (18,))``, the dragonfly commands
+    (``setup.action_names``); 12 or 6 for the seed's flyer (``preset="paper-12"``).
+
+    ## Observation Space
+    The observation set's (``HoverEnv`` lists inputs 0-17; ``tombo.observations`` defines them
+    all), with the path's point as the target: ``"path"`` and ``"airspeed_path"`` (21),
+    ``"path_ahead"`` and ``"airspeed_path_ahead"`` (24), or any fixed-point set.
+
+    | index  | observation                                               | range       |
+    |--------|-----------------------------------------------------------|-------------|
+    | 9      | altitude - the path point's altitude [m], clipped          | [-2, 2]     |
+    | 16, 17 | the path point's offset, heading frame, clipped [m]        | [-2, 2]     |
+    | 18, 19 | the path's horizontal velocity in the heading frame [m/s]  | (-inf, inf) |
+    | 20     | the path's vertical velocity [m/s]                         | (-inf, inf) |
+    | 21-23  | the same velocity ``observations.AHEAD`` s later (24 only) | (-inf, inf) |
+
+    The point is the path's at the control step's start (as ``tombo.sim`` shows a moving
+    target).
+
+    ## Rewards
+    Per control step, the task's terms at the state after the step, each also in ``info`` as
+    ``reward_<term>``: ``reward_altitude`` (from the path point's altitude), ``reward_position``
+    w3 g / ((dh / tol_h)^2 + (dz / tol)^2 + 1) (the distance from the path's point at the
+    step's end), ``reward_upright``; where weighted, ``reward_velocity`` (the flyer's mean
+    velocity over ``task.velocity_window`` against the path's, from the step a whole window
+    after the start), ``reward_altitude_wide`` and the natural-flight costs as ``HoverEnv``
+    has them, the spin cost counted from the heading rate the path asks for
+    (``PathTask.asked_rate``). An episode's return is the task's fitness of the same flight
+    along the same path (tested). ``info["path_distance_m"]``: the distance from the path's
+    point after the step (``tombo fly``'s ``path_rmse_m`` is its RMS).
+
+    ## Starting State
+    Without ``path``: the preset's random start (``[start]``), its wind, and a random path
+    from the start point (its first second holds the start point). With a path: its first
+    point, level, at rest, heading along the path (as ``tombo fly``; no start is drawn); past
+    the path's end its last point holds. ``reset``'s info has the episode's path
+    (``info["path"]``, a ``tombo.paths.FlightPath``).
+
+    ## Episode End
+    As ``HoverEnv``: ``terminated`` on a ground touch or failure, ``truncated`` at
+    ``episode.seconds`` (with ``path`` and no ``seconds``: the path's duration).
+
+    ## Arguments
+    As ``HoverEnv``'s, with ``preset`` ("pilot") and ``path`` (None): a
+    ``tombo.paths.FlightPath`` or a .csv/.json file of one (``tombo fly``'s format) for every
+    episode; ``reset(options={"path": ...})`` gives one episode another. ``task="forward"``:
+    straight paths at ``task.forward_speed`` along ``task.forward_heading``.
+
+    ## Version History
+    - v0: initial version.
+    """
+
+    def __init__(self, **kwargs):
+        kwargs.setdefault("task", "path")
+        kwargs.setdefault("preset", "pilot")
         super().__init__(**kwargs)

@@ -25,17 +25,20 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import types
 from collections.abc import Callable
 
 import mujoco
 import numpy as np
 
 from tombo import config as cfg
-from tombo import observations, sim, variation, wings
+from tombo import observations, paths, sim, variation, wings
 from tombo.controllers.ann import DRAGONFLY_OUTPUTS, dragonfly_commands
 from tombo.model import WINGS
 from tombo.observations import PATH_SETS
-from tombo.tasks.base import window_steps
+from tombo.tasks.base import step_length, window_steps
+from tombo.tasks.hover import gate
+from tombo.variation import PATH_TASKS
 from tombo.wind import Wind, WindConfig, draw_winds
 
 UINT64 = np.uint64
@@ -100,10 +103,11 @@ class Setup:
                 flat[key] = value
         config = cfg.load(preset=preset, overrides=flat)
         seen = config["network"]["observations"]
-        if seen in PATH_SETS:
+        if seen in PATH_SETS and task not in PATH_TASKS:
             raise cfg.ConfigError(f"network.observations {seen!r} reads a moving path, which "
-                                  f"these environments do not draw; use 'station' or "
-                                  f"'airspeed_station' (the way to a fixed point)")
+                                  f"the {task!r} task does not have; use 'station' or "
+                                  f"'airspeed_station' (the way to a fixed point), or the "
+                                  f"path task (tombo/Path-v0)")
         if wind is not None and not isinstance(wind, WindConfig):
             raise cfg.ConfigError(f"wind must be a tombo.wind.WindConfig, got {wind!r}")
         wind = wind or cfg.wind_config(config)
@@ -192,12 +196,15 @@ class NaturalCosts:
         self.headings[ids] = np.nan
 
     def step(self, commands: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, up: np.ndarray,
-             k: np.ndarray, ids: np.ndarray, left: np.ndarray) -> dict[str, np.ndarray]:
+             k: np.ndarray, ids: np.ndarray, left: np.ndarray,
+             asked: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """The costs of the control step just flown (N,) each, those of non-zero weight;
         ``k`` (N,) the steps flown this episode, ``ids`` the flights that flew this one,
         ``left`` (N,) the steps a touch leaves of the episode (0 without one): a touch ends
         the episode, and they cost the whole weights, as the task charges a landed flight
-        (``tombo.tasks.base``: landing saves nothing)."""
+        (``tombo.tasks.base``: landing saves nothing); ``asked`` (N,) the heading rate the
+        task asks for at this step (the path task's ``asked_rate``; NaN: no spin cost; None:
+        0, a fixed point)."""
         n, t = len(k), self.task
         costs = {}  # each term's cost of this step, as a fraction of its weight
         if self.weights["command_rate"]:
@@ -221,9 +228,45 @@ class NaturalCosts:
             self.headings[ids] = headings[ids]
             w = self.window
             span = k * self.dt - (k - w) * self.dt
-            s2 = ((headings[:, -1] - headings[:, 0]) / span / t.spin_scale) ** 2
+            rate = (headings[:, -1] - headings[:, 0]) / span
+            if asked is not None:
+                rate = rate - asked
+            s2 = (rate / t.spin_scale) ** 2
             costs["spin"] = np.where((k > w) & np.isfinite(s2), s2 / (s2 + 1.0), 0.0)
         return {name: -self.weights[name] * (cost + left) for name, cost in costs.items()}
+
+
+class PathVelocity:
+    """The path task's velocity term (``tombo.tasks.path``) one control step at a time: each
+    flight's positions and path points at the ends of its last ``velocity_window`` steps are
+    kept, so that an episode's per-step terms sum to ``PathTask.velocity_term`` of the same
+    flight (tested)."""
+
+    def __init__(self, task, num: int, control_dt: float, steps: int):
+        self.weight, self.scale = float(task.w_velocity), float(task.velocity_scale)
+        self.dt = float(control_dt)
+        # the window as the task counts it from the record's step times
+        times = np.arange(1, steps + 1) * self.dt
+        self.window = max(1, int(round(task.velocity_window / step_length(times))))
+        self.position = np.full((num, self.window + 1, 3), np.nan)  # the newest last
+        self.point = np.full((num, self.window + 1, 3), np.nan)
+
+    def reset(self, ids: np.ndarray) -> None:
+        self.position[ids] = np.nan
+        self.point[ids] = np.nan
+
+    def step(self, position: np.ndarray, point: np.ndarray, g, k: np.ndarray,
+             ids: np.ndarray) -> np.ndarray:
+        """The term of the step just flown (N,): ``position`` and ``point`` (N, 3) at its end,
+        ``g`` the upright gate's factor, ``k`` (N,) the steps flown, ``ids`` those that flew."""
+        for keep, new in ((self.position, position), (self.point, point)):
+            keep[ids] = np.concatenate([keep[ids, 1:], new[ids, None]], axis=1)
+        w = self.window
+        span = k * self.dt - (k - w) * self.dt
+        moved = (self.position[:, -1] - self.position[:, 0]) - (self.point[:, -1] -
+                                                                 self.point[:, 0])
+        e2 = ((moved / span[:, None]) ** 2).sum(axis=1) / self.scale**2
+        return np.where(k > w, self.weight * g / (e2 + 1.0), 0.0)
 
 
 @dataclasses.dataclass
@@ -238,6 +281,7 @@ class Step:
     touched: np.ndarray
     failed: np.ndarray
     messages: dict[int, str]  # why a simulation failed
+    distance: np.ndarray | None = None  # (N,) a path task's distance from the path's point [m]
 
 
 class Flights:
@@ -255,9 +299,19 @@ class Flights:
         self.flap_dofs = wings.flap_dofs(m)
         self.target = np.asarray(setup.task.target, dtype=np.float64)
         self.natural = NaturalCosts(setup.task, self.num, self.ranges, setup.control_dt)
-        # the task's terms of one step, the costs over steps taken out (self.natural has them)
+        # a path task's flights each follow a path of their own (self.guides)
+        self.follows = setup.task.name in PATH_TASKS
+        self.guides: list[paths.Guide | None] = [None] * self.num
+        self.flown: list[paths.FlightPath | None] = [None] * self.num  # each episode's path
+        self.asked = np.full((self.num, setup.steps), np.nan)  # the spin term's asked rate
+        self.moving = None
+        if self.follows and setup.task.w_velocity > 0.0:
+            self.moving = PathVelocity(setup.task, self.num, setup.control_dt, setup.steps)
+        # the task's terms of one step, the terms over steps taken out (self.natural and
+        # self.moving have them)
+        over_steps = [*NATURAL.values(), *(["w_velocity"] if self.moving else [])]
         self.scoring = dataclasses.replace(setup.task, **{
-            k: 0.0 for k in NATURAL.values() if getattr(setup.task, k, 0.0)})
+            k: 0.0 for k in over_steps if getattr(setup.task, k, 0.0)})
         self.obs_size = observations.size(setup.observations)
         c = setup.config
         self.vary_start = any(v > 0 for v in c["start"].values())
@@ -279,20 +333,41 @@ class Flights:
     # ------------------------------------------------------------------ reset
 
     def reset(self, ids: np.ndarray, rngs: list[np.random.Generator],
-              seeds: list[int | None]) -> None:
+              seeds: list[int | None],
+              given: list[paths.FlightPath | None] | None = None) -> None:
         """Start flights ``ids`` anew: ``seeds[j]`` the 64-bit simulation seed of flight
         ``ids[j]`` (random drag points, turbulence), or None to draw it from ``rngs[j]``, which
         then draws the start state and the wind (the config's ``[start]`` and ``wind.random_*``,
-        as ``tombo.variation`` draws them per flight)."""
+        as ``tombo.variation`` draws them per flight) and, for a path task, the path from the
+        start point (the task's ``paths``, as training draws them). ``given[j]`` (a path
+        task's): a path to follow instead; the flight then starts at its first point, level,
+        at rest, heading along it (as ``tombo fly``), and no start is drawn."""
         ids = np.asarray(ids, dtype=np.intp)
         if not len(ids):
             return
+        given = [None] * len(ids) if given is None else list(given)
+        if len(given) != len(ids):
+            raise ValueError(f"given must have one path (or None) per flight, {len(ids)}, "
+                             f"got {len(given)}")
+        if not self.follows and any(p is not None for p in given):
+            raise ValueError(f"the {self.setup.task.name!r} task follows no path: a path is "
+                             f"for the path task (tombo/Path-v0)")
+        for p in given:
+            if p is not None and not isinstance(p, paths.FlightPath):
+                raise TypeError(f"a path must be a tombo.paths.FlightPath (tombo.paths.load "
+                                f"reads a .csv or .json file), got {type(p).__name__}")
         s = np.array([int(rng.integers(0, 2**64, dtype=UINT64)) if seed is None else seed
                       for rng, seed in zip(rngs, seeds, strict=True)], dtype=UINT64)
         self.ev.reset(s, ids)
         c, m = self.setup.config, self.setup.model
+        seconds = self.setup.steps * self.setup.control_dt
         for j, (i, rng) in enumerate(zip(ids, rngs, strict=True)):
-            if self.vary_start:
+            if given[j] is not None:
+                from tombo.pilot import start_state
+
+                qpos, qvel = start_state(m, given[j])
+                self.ev.qpos[i], self.ev.qvel[i] = qpos[0], qvel[0]
+            elif self.vary_start:
                 qpos, qvel = variation.draw_starts(m, rng, 1, c["start"])
                 self.ev.qpos[i], self.ev.qvel[i] = qpos[0], qvel[0]
             draws = None
@@ -306,14 +381,37 @@ class Flights:
                                    vertical=tuple(w["random_vertical"]))
             field = Wind(self.setup.wind, s[j:j + 1], self.setup.control_dt, draws)
             self.fields[i] = None if field.still else field
+            if self.follows:
+                self._follow(i, given[j] if given[j] is not None else self.setup.task.paths(
+                    rng, self.ev.qpos[i, None, :3].copy(), seconds)[0], seconds)
         self.seeds[ids] = s
         self.k[ids] = 0
         self.natural.reset(ids)
+        if self.moving is not None:
+            self.moving.reset(ids)
         self.velocity[ids] = self.ev.qvel[ids, :6]
         self.warnings0[ids] = self.ev.batch.warning[ids, :, 1]
         for i in ids:
             self.path[i] = [self.ev.qpos[i, :3].copy()] if self.track_path else []
         self._observe(ids)
+
+    def _follow(self, i: int, path: paths.FlightPath, seconds: float) -> None:
+        """Flight ``i`` follows ``path`` this episode: its guide (``tombo.paths.Guide``, as
+        ``tombo.sim`` moves a target) and the heading rate it asks for at each step."""
+        dt = self.setup.control_dt
+        guide = paths.Guide.sample([path], dt, seconds)
+        self.guides[i], self.flown[i] = guide, path
+        if getattr(self.setup.task, "w_spin", 0.0):
+            n = self.setup.steps
+            record = types.SimpleNamespace(target=guide.position[:, 1:n + 1],
+                                           time=np.arange(1, n + 1) * dt)
+            self.asked[i] = self.setup.task.asked_rate(record)[0]
+
+    def targets(self, ids: np.ndarray, k: np.ndarray) -> np.ndarray:
+        """(len(ids), 9) each flight's path point, its velocity, and the velocity
+        ``observations.AHEAD`` s later, at its step ``k`` (the guide's rows)."""
+        return np.concatenate([self.guides[i](k[j] * self.setup.control_dt)
+                               for j, i in enumerate(ids)], axis=0)
 
     def _observe(self, ids: np.ndarray) -> None:
         """The observations of flights ``ids`` for their next control step (drawing the wind
@@ -324,8 +422,9 @@ class Flights:
                 ev.wind[i] = self.fields[i].next()[0]
         if self.alpha is not None:
             self.velocity[ids] += self.alpha * (ev.qvel[ids, :6] - self.velocity[ids])
+        target = self.targets(ids, self.k[ids]) if self.follows else self.target
         obs = observations.observe(self.setup.observations, ev.qpos[ids], ev.qvel[ids],
-                                   self.flap_dofs, self.target,
+                                   self.flap_dofs, target,
                                    velocity=self.velocity[ids] if self.alpha else None,
                                    wind=ev.wind[ids])
         ok = np.isfinite(obs).all(axis=1)  # a failed flight keeps its last observation
@@ -355,24 +454,40 @@ class Flights:
         self.k[ids] += 1
         up = observations.world_up_in_body(ev.qpos)
         touched = stepping & ~failed & ev.take_touches()  # as in sim.Evaluator.run
+        point = None
+        if self.follows:  # each path's point at the step's end (sim.Result.target)
+            point = np.full((n, 3), np.nan)
+            point[ids] = self.targets(ids, self.k[ids])[:, :3]
         result = sim.Result(self.k * self.setup.control_dt, ev.qpos[:, 2:3].copy(),
                             up[:, 2:3], np.zeros(n), touched, failed, failures, {}, self.seeds,
-                            ev.qpos[:, None, 0:2].copy())
+                            ev.qpos[:, None, 0:2].copy(),
+                            target=None if point is None else point[:, None])
         with np.errstate(all="ignore"):
             terms = self.scoring.terms(result)
+            if self.moving is not None:
+                g = np.broadcast_to(gate(result, self.setup.task.upright_gate), (n, 1))[:, 0]
+                terms["velocity"] = self.moving.step(ev.qpos[:, :3], point, g, self.k, ids)
             if self.natural.any:
                 left = np.where(touched, self.setup.steps - self.k, 0)
+                asked = None
+                if self.follows:
+                    asked = self.asked[np.arange(n), np.clip(self.k - 1, 0,
+                                                             self.setup.steps - 1)]
                 terms.update(self.natural.step(commands, ev.qpos, ev.qvel, up, self.k, ids,
-                                               left))
+                                               left, asked))
         stepped = stepping & ~failed
         for name in terms:
             terms[name] = np.where(stepped, terms[name], 0.0)
         reward = sum(terms.values()) if terms else np.zeros(n)
         terminated = stepping & (touched | failed)
         truncated = stepping & ~terminated & (self.k >= self.setup.steps)
+        distance = None
+        if self.follows:  # from the path's point, as path_rmse_m measures it
+            distance = np.where(stepped, np.linalg.norm(ev.qpos[:, :3] - point, axis=1),
+                                np.nan)
         if self.track_path:
             for i in np.flatnonzero(stepped):
                 self.path[i].append(ev.qpos[i, :3].copy())
         self._observe(np.flatnonzero(stepped))
         return Step(self.obs.copy(), reward, terms, terminated, truncated, touched, failed,
-                    {f.index: f.message for f in failures})
+                    {f.index: f.message for f in failures}, distance)

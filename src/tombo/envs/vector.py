@@ -26,7 +26,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from tombo import sim
-from tombo.envs.env import RENDER_SIZE, spaces_of
+from tombo.envs.env import RENDER_SIZE, as_path, spaces_of
 from tombo.envs.flights import Flights, Setup
 
 
@@ -39,13 +39,16 @@ class FlightVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, task: str = "hover", *, threads: int | None = None,
                  render_mode: str | None = None, width: int = RENDER_SIZE[0],
-                 height: int = RENDER_SIZE[1], **kwargs):
+                 height: int = RENDER_SIZE[1], path=None, **kwargs):
         if int(num_envs) < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or "
                              f"None, got {render_mode!r}")
         self.num_envs = int(num_envs)
+        self.path = as_path(path)
+        if self.path is not None and kwargs.get("seconds") is None:  # the path's duration
+            kwargs["seconds"] = self.path.duration
         self.setup = Setup.resolve(task, **kwargs)
         self.flights = Flights(self.setup, self.num_envs, threads=threads,
                                track_path=render_mode is not None)
@@ -81,10 +84,19 @@ class FlightVectorEnv(VectorEnv):
             if mask.shape != (n,):
                 raise ValueError(f"reset_mask must be ({n},) bool, got {mask.shape}")
         ids = np.flatnonzero(mask)
-        info = self._reset(ids, [seeds[i] for i in ids])
+        given = (options or {}).get("path")
+        if isinstance(given, list | tuple):
+            if len(given) != n:
+                raise ValueError(f"options['path'] must be one path or a list of {n} (None: "
+                                 f"the environment's), got {len(given)}")
+            given = [as_path(p) for p in given]
+        else:
+            given = [as_path(given)] * n
+        info = self._reset(ids, [seeds[i] for i in ids], [given[i] for i in ids])
         return self.flights.obs.copy(), info
 
-    def _reset(self, ids: np.ndarray, seeds: list[int | None]) -> dict:
+    def _reset(self, ids: np.ndarray, seeds: list[int | None],
+               given: list | None = None) -> dict:
         sim_seeds = []
         for i, s in zip(ids, seeds, strict=True):
             if s is not None:
@@ -94,12 +106,22 @@ class FlightVectorEnv(VectorEnv):
                 if self._rngs[i] is None:
                     self._rngs[i] = seeding.np_random()[0]
                 sim_seeds.append(None)
-        self.flights.reset(ids, [self._rngs[i] for i in ids], sim_seeds)
+        given = [None] * len(ids) if given is None else given
+        self.flights.reset(ids, [self._rngs[i] for i in ids], sim_seeds,
+                           [self.path if p is None else p for p in given])
         self._autoreset[ids] = False
         self._started[ids] = True
         mask = np.zeros(self.num_envs, dtype=bool)
         mask[ids] = True
-        return {"sim_seed": self.flights.seeds.copy(), "_sim_seed": mask} if len(ids) else {}
+        if not len(ids):
+            return {}
+        info = {"sim_seed": self.flights.seeds.copy(), "_sim_seed": mask}
+        if self.flights.follows:
+            flown = np.full(self.num_envs, None, dtype=object)
+            for i in ids:
+                flown[i] = self.flights.flown[i]
+            info["path"], info["_path"] = flown, mask.copy()
+        return info
 
     def step(self, actions):
         if not self._started.all():
@@ -113,6 +135,8 @@ class FlightVectorEnv(VectorEnv):
         info["time"], info["_time"] = self.flights.k * self.setup.control_dt, stepped.copy()
         info["touched"], info["_touched"] = step.touched, stepped.copy()
         info["failed"], info["_failed"] = step.failed, stepped.copy()
+        if step.distance is not None:
+            info["path_distance_m"], info["_path_distance_m"] = step.distance, stepped.copy()
         if step.messages:
             failure = np.full(self.num_envs, None, dtype=object)
             has = np.zeros(self.num_envs, dtype=bool)
