@@ -2,6 +2,7 @@
 single envs, thread counts, rendering and bad input."""
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -390,6 +391,29 @@ def test_render_rgb_array():
     frames = envs.render()
     assert len(frames) == 2 and all(f.shape == (24, 32, 3) for f in frames)
     envs.close()
+
+
+def test_render_draws_the_path_followed():
+    """tombo/Path-v0's frames show the path followed in tombo fly's colours; a hover's none."""
+    from tombo.export import video
+    from tombo.export.gl import GLUnavailable
+
+    def planned_pixels(env_id, **kwargs):
+        env = gym.make(env_id, render_mode="rgb_array", width=64, height=48, **kwargs)
+        env.reset(seed=0)
+        env.step(np.zeros(18))
+        try:
+            frame = env.render().astype(float)
+        except GLUnavailable as e:
+            pytest.skip(f"no OpenGL here: {e}")
+        finally:
+            env.close()
+        return sum(int((np.abs(frame - np.array(rgba[:3]) * 255).max(axis=2) < 25).sum())
+                   for rgba in video.PLANNED_COLORS)
+
+    eight = Path(__file__).resolve().parents[1] / "examples" / "eight.csv"
+    assert planned_pixels("tombo/Path-v0", path=eight) > 50
+    assert planned_pixels("tombo/Hover-v0", preset="dragonfly") < 10
 
 
 def test_bench_reports_the_vector_env_beside_the_open_loop():

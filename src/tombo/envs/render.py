@@ -1,6 +1,7 @@
 """``render_mode="rgb_array"``: a flight's current state through tombo's video renderer.
 
-The scene is ``tombo.export.video``'s (its visual tuning, follow camera angles and yellow path;
+The scene is ``tombo.export.video``'s (its visual tuning, follow camera angles, yellow path and,
+for a path task, the path followed in ``tombo fly``'s cyan;
 MuJoCo's offscreen renderer on the backend ``tombo.export.gl`` picks), drawn from the
 environment's own model at the flight's current pose; imported only when a frame is asked for.
 """
@@ -21,7 +22,22 @@ def frames(env, ids) -> list[np.ndarray] | None:
         env._renderer = FrameRenderer(drawn_model(env.setup.model, env.setup.model_xml),
                                       *env.render_size, env.setup.config["model"]["scale"])
     f = env.flights
-    return [env._renderer.frame(f.ev.qpos[i], f.path[i], float(f.k[i])) for i in ids]
+    dt = env.setup.control_dt
+    return [env._renderer.frame(f.ev.qpos[i], f.path[i], float(f.k[i] * dt),
+                                planned(f.guides[i], dt)) for i in ids]
+
+
+PLAN_DT = 0.1  # the planned path's drawn samples [s]
+
+
+def planned(guide, dt: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """A path task's flight's path (times, points), every ``PLAN_DT`` s of its guide; None
+    without one."""
+    if guide is None:
+        return None
+    every = max(1, int(round(PLAN_DT / dt)))
+    points = guide.position[0, ::every]
+    return np.arange(len(points)) * every * dt, points
 
 
 def drawn_model(model, model_xml: str):
@@ -51,7 +67,7 @@ class FrameRenderer:
         video._tune_visual(self.model, width, height)
         self.data = mujoco.MjData(self.model)
         self.renderer = mujoco.Renderer(self.model, height, width,
-                                        max_geom=4 * video.MAX_PATH_POINTS + 500)
+                                        max_geom=6 * video.MAX_PATH_POINTS + 500)
         self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_FOG] = 1
         self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
         self.camera = mujoco.MjvCamera()
@@ -60,8 +76,11 @@ class FrameRenderer:
         self.camera.azimuth, self.camera.elevation = video.AZIMUTH, video.ELEVATION
         self.height = height
 
-    def frame(self, qpos: np.ndarray, path: list[np.ndarray], t: float) -> np.ndarray:
-        """The flyer at ``qpos``, its ``path`` (thorax positions so far) drawn behind it."""
+    def frame(self, qpos: np.ndarray, path: list[np.ndarray], t: float,
+              plan: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        """The flyer at ``qpos`` at time ``t`` [s], its ``path`` (thorax positions so far)
+        drawn behind it, and the path it follows (``plan``: times, points) in tombo fly's
+        colours."""
         import mujoco
 
         self.data.qpos[:] = qpos
@@ -69,6 +88,9 @@ class FrameRenderer:
         mujoco.mj_camlight(self.model, self.data)
         self.camera.lookat[:] = qpos[:3]
         self.renderer.update_scene(self.data, camera=self.camera)
+        if plan is not None:
+            self.video.draw_path(self.renderer.scene, *plan, t,
+                                 max(1.5, 3.0 * self.height / 480), self.video.PLANNED_COLORS)
         points = np.array(path[-self.video.MAX_PATH_POINTS:])
         if len(points) > 1:
             times = np.arange(len(points), dtype=float)
