@@ -247,8 +247,7 @@ def test_path_env_takes_a_path_per_episode_and_refuses_what_follows_none():
     flight); a fixed-point task refuses a path and the path observations, naming the fix."""
     from tombo import paths
 
-    line = paths.FlightPath(np.array([0.0, 1.0]), np.array([[1.0, 2.0, 10.0],
-                                                           [2.0, 2.0, 10.0]]), "line")
+    line = paths_line()
     env = gym.make("tombo/Path-v0", seconds=0.05).unwrapped
     _, info = env.reset(seed=0, options={"path": line})
     assert info["path"] is line
@@ -426,17 +425,27 @@ def test_bench_reports_the_vector_env_beside_the_open_loop():
     assert "(e) Gymnasium vector env" in bench.format_report(r)
 
 
-def test_every_flight_ending_at_once_resets_them_all_next_step():
-    envs = FlightVectorEnv(2, seconds=0.02, threads=1)
+@pytest.mark.parametrize("task", ["hover", "path"])
+def test_every_flight_ending_at_once_resets_them_all_next_step(task):
+    kwargs = {"task": "path", "preset": "pilot", "path": paths_line()} if task == "path" else {}
+    envs = FlightVectorEnv(2, seconds=0.02, threads=1, **kwargs)
     first, _ = envs.reset(seed=1)
-    a = np.zeros((2, 12))
+    a = np.zeros((2, envs.setup.outputs))
     for _ in range(2):
         obs, reward, term, trunc, info = envs.step(a)
     assert trunc.all() and not term.any()
     obs, reward, term, trunc, info = envs.step(a)  # nothing flies: both reset, unseeded
     assert not (term | trunc).any() and (reward == 0).all() and info["_sim_seed"].all()
     assert not info["_time"].any() and envs.flights.k.tolist() == [0, 0]
-    np.testing.assert_array_equal(obs, first)  # the start keyframe, without start variation
+    # the start keyframe (without start variation), or the given path's start
+    np.testing.assert_array_equal(obs, first)
+
+
+def paths_line():
+    from tombo import paths
+
+    return paths.FlightPath(np.array([0.0, 1.0]), np.array([[1.0, 2.0, 10.0],
+                                                           [2.0, 2.0, 10.0]]), "line")
 
 
 def test_documented_command_ranges_are_the_envs():

@@ -410,8 +410,8 @@ class Flights:
     def targets(self, ids: np.ndarray, k: np.ndarray) -> np.ndarray:
         """(len(ids), 9) each flight's path point, its velocity, and the velocity
         ``observations.AHEAD`` s later, at its step ``k`` (the guide's rows)."""
-        return np.concatenate([self.guides[i](k[j] * self.setup.control_dt)
-                               for j, i in enumerate(ids)], axis=0)
+        rows = [self.guides[i](k[j] * self.setup.control_dt) for j, i in enumerate(ids)]
+        return np.concatenate(rows, axis=0) if rows else np.empty((0, 9))
 
     def _observe(self, ids: np.ndarray) -> None:
         """The observations of flights ``ids`` for their next control step (drawing the wind
