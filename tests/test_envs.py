@@ -270,16 +270,16 @@ def test_path_env_takes_a_path_per_episode_and_refuses_what_follows_none():
         gym.make("tombo/Path-v0", path="flight.txt")
 
 
-def single_rollout(seed, n_envs, steps, kwargs):
+def single_rollout(seed, n_envs, steps, kwargs, env_id="tombo/Hover-v0"):
     """N single envs, reset(seed=seed + i), stepped with the vector env's actions and reset
     (unseeded) on the step after their episode ends, as next-step autoreset does."""
-    envs = [gym.make("tombo/Hover-v0", **kwargs).unwrapped for _ in range(n_envs)]
+    envs = [gym.make(env_id, **kwargs).unwrapped for _ in range(n_envs)]
     rng = np.random.default_rng(0)
     first = [e.reset(seed=seed + i) for i, e in enumerate(envs)]
     out = {"obs": [np.array([o for o, _ in first])], "reward": [], "done": [], "alt": []}
     pending = [False] * n_envs
     for _ in range(steps):
-        a = actions(rng, n_envs)
+        a = actions(rng, n_envs, envs[0].setup.outputs)
         row_obs, row_r, row_d, row_alt = [], [], [], []
         for i, e in enumerate(envs):
             if pending[i]:
@@ -299,13 +299,13 @@ def single_rollout(seed, n_envs, steps, kwargs):
     return {k: np.array(v) for k, v in out.items()}
 
 
-def vector_rollout(seed, n_envs, steps, kwargs, threads):
-    envs = gym.make_vec("tombo/Hover-v0", num_envs=n_envs, threads=threads, **kwargs)
+def vector_rollout(seed, n_envs, steps, kwargs, threads, env_id="tombo/Hover-v0"):
+    envs = gym.make_vec(env_id, num_envs=n_envs, threads=threads, **kwargs)
     rng = np.random.default_rng(0)
     obs, _ = envs.reset(seed=seed)
     out = {"obs": [obs], "reward": [], "done": [], "alt": []}
     for _ in range(steps):
-        obs, r, term, trunc, info = envs.step(actions(rng, n_envs))
+        obs, r, term, trunc, info = envs.step(actions(rng, n_envs, envs.setup.outputs))
         out["obs"].append(obs)
         out["reward"].append(r)
         out["done"].append(np.stack([term, trunc], axis=1))
@@ -313,17 +313,26 @@ def vector_rollout(seed, n_envs, steps, kwargs, threads):
     return {k: np.array(v) for k, v in out.items()}
 
 
+# the path task so: each episode's random path drawn after its start and wind, the way to
+# its point and the velocity term seen and paid
+PATH_VARIED = {**VARIED, "observations": "airspeed_path_ahead",
+               "overrides": {**VARIED["overrides"], "task.w_velocity": 50.0,
+                             "task.velocity_window": 0.05}}
+
+
 @FROZEN
-def test_vector_env_is_n_single_envs_at_any_thread_count():
+@pytest.mark.parametrize("env_id, kwargs", [("tombo/Hover-v0", VARIED),
+                                            ("tombo/Path-v0", PATH_VARIED)])
+def test_vector_env_is_n_single_envs_at_any_thread_count(env_id, kwargs):
     """Flight i of the vector env, reset(seed=s), is a single env reset(seed=s + i), through
-    autoresets (touches and time limits), with random starts, winds, drag and turbulence; the
-    same at 1 and 2 threads, to the bit."""
+    autoresets (touches and time limits), with random starts, winds, drag and turbulence (and
+    random paths); the same at 1 and 2 threads, to the bit."""
     steps = 70
-    single = single_rollout(5, 3, steps, VARIED)
+    single = single_rollout(5, 3, steps, kwargs, env_id)
     done = single["done"].any(axis=2)
     assert done.sum() >= 6 and single["done"][..., 0].any() and single["done"][..., 1].any()
     for threads in (1, 2):
-        vector = vector_rollout(5, 3, steps, VARIED, threads)
+        vector = vector_rollout(5, 3, steps, kwargs, threads, env_id)
         for key in single:
             np.testing.assert_array_equal(vector[key], single[key], err_msg=key)
 
