@@ -299,10 +299,13 @@ class Flights:
         self.flap_dofs = wings.flap_dofs(m)
         self.target = np.asarray(setup.task.target, dtype=np.float64)
         self.natural = NaturalCosts(setup.task, self.num, self.ranges, setup.control_dt)
-        # a path task's flights each follow a path of their own (self.guides)
+        # a path task's flights each follow a path of their own (self.plan_*)
         self.follows = setup.task.name in PATH_TASKS
-        self.guides: list[paths.Guide | None] = [None] * self.num
         self.flown: list[paths.FlightPath | None] = [None] * self.num  # each episode's path
+        # each flight's path sampled at the control steps (tombo.paths.Guide's rows, (N, M, 3)
+        # each; made at the first reset)
+        self.plan_position: np.ndarray | None = None
+        self.plan_velocity: np.ndarray | None = None
         self.asked = np.full((self.num, setup.steps), np.nan)  # the spin term's asked rate
         self.moving = None
         if self.follows and setup.task.w_velocity > 0.0:
@@ -400,7 +403,11 @@ class Flights:
         ``tombo.sim`` moves a target) and the heading rate it asks for at each step."""
         dt = self.setup.control_dt
         guide = paths.Guide.sample([path], dt, seconds)
-        self.guides[i], self.flown[i] = guide, path
+        if self.plan_position is None:
+            self.plan_position = np.full((self.num, *guide.position.shape[1:]), np.nan)
+            self.plan_velocity = np.full_like(self.plan_position, np.nan)
+        self.plan_position[i], self.plan_velocity[i] = guide.position[0], guide.velocity[0]
+        self.flown[i] = path
         if getattr(self.setup.task, "w_spin", 0.0):
             n = self.setup.steps
             record = types.SimpleNamespace(target=guide.position[:, 1:n + 1],
@@ -409,9 +416,16 @@ class Flights:
 
     def targets(self, ids: np.ndarray, k: np.ndarray) -> np.ndarray:
         """(len(ids), 9) each flight's path point, its velocity, and the velocity
-        ``observations.AHEAD`` s later, at its step ``k`` (the guide's rows)."""
-        rows = [self.guides[i](k[j] * self.setup.control_dt) for j, i in enumerate(ids)]
-        return np.concatenate(rows, axis=0) if rows else np.empty((0, 9))
+        ``observations.AHEAD`` s later, at its step ``k``: what its ``tombo.paths.Guide``
+        gives at the time k dt (the sample nearest it), for all of them at once."""
+        if not len(ids):
+            return np.empty((0, 9))
+        dt, last = self.setup.control_dt, self.plan_position.shape[1] - 1
+        t = k * dt
+        now = np.minimum(np.rint(t / dt).astype(np.intp), last)
+        ahead = np.minimum(np.rint((t + observations.AHEAD) / dt).astype(np.intp), last)
+        return np.concatenate([self.plan_position[ids, now], self.plan_velocity[ids, now],
+                               self.plan_velocity[ids, ahead]], axis=1)
 
     def _observe(self, ids: np.ndarray) -> None:
         """The observations of flights ``ids`` for their next control step (drawing the wind

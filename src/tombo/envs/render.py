@@ -24,19 +24,20 @@ def frames(env, ids) -> list[np.ndarray] | None:
     f = env.flights
     dt = env.setup.control_dt
     return [env._renderer.frame(f.ev.qpos[i], f.path[i], float(f.k[i] * dt),
-                                planned(f.guides[i], dt)) for i in ids]
+                                planned(f, i)) for i in ids]
 
 
 PLAN_DT = 0.1  # the planned path's drawn samples [s]
 
 
-def planned(guide, dt: float) -> tuple[np.ndarray, np.ndarray] | None:
-    """A path task's flight's path (times, points), every ``PLAN_DT`` s of its guide; None
-    without one."""
-    if guide is None:
+def planned(flights, i: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """Flight ``i``'s path (times, points), every ``PLAN_DT`` s of its samples; None where it
+    follows none."""
+    if flights.plan_position is None:
         return None
+    dt = flights.setup.control_dt
     every = max(1, int(round(PLAN_DT / dt)))
-    points = guide.position[0, ::every]
+    points = flights.plan_position[i, ::every]
     return np.arange(len(points)) * every * dt, points
 
 
