@@ -262,6 +262,15 @@ def test_path_env_takes_a_path_per_episode_and_refuses_what_follows_none():
     assert info["_path_distance_m"].all() and np.isfinite(info["path_distance_m"]).all()
     with pytest.raises(ValueError, match="follows no path"):
         gym.make("tombo/Hover-v0").unwrapped.reset(options={"path": line})
+    for make in (gym.make, lambda i, **k: gym.make_vec(i, num_envs=2, **k)):
+        with pytest.raises(ValueError, match="follows no path"):  # before anything is built
+            make("tombo/Hover-v0", path=line)
+    forward = gym.make("tombo/Path-v0", task="forward", seconds=1.5,
+                       overrides={"task.forward_speed": 0.5}).unwrapped
+    _, info = forward.reset(seed=0)  # straight at 0.5 m/s along x from the start
+    np.testing.assert_array_equal(info["path"].start, forward.flights.ev.qpos[0, :3])
+    np.testing.assert_allclose(forward.flights.plan_velocity[0, :150, :2],
+                               np.tile([0.5, 0.0], (150, 1)), atol=1e-12)
     with pytest.raises(ConfigError, match="tombo/Path-v0"):
         gym.make("tombo/Hover-v0", observations="path")
     with pytest.raises(TypeError, match="FlightPath"):

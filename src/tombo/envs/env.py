@@ -10,6 +10,7 @@ from gymnasium import spaces
 
 from tombo import paths, sim
 from tombo.envs.flights import Flights, Setup, observation_bounds
+from tombo.variation import PATH_TASKS
 
 RENDER_SIZE = (480, 480)  # (width, height) of a frame [pixels]
 
@@ -30,6 +31,13 @@ def as_path(path) -> paths.FlightPath | None:
         return paths.load(path)
     raise TypeError(f"path must be a tombo.paths.FlightPath or a .csv/.json file of one, got "
                     f"{type(path).__name__}")
+
+
+def check_follows(task: str, path) -> None:
+    """A path is for the path tasks: ValueError naming the fix otherwise."""
+    if path is not None and task not in PATH_TASKS:
+        raise ValueError(f"the {task!r} task follows no path: a path is for the path task "
+                         f"(tombo/Path-v0)")
 
 
 def step_info(step, i: int, time: float) -> dict:
@@ -59,6 +67,7 @@ class FlightEnv(gym.Env):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or "
                              f"None, got {render_mode!r}")
         self.path = as_path(path)
+        check_follows(task, self.path)
         if self.path is not None and seconds is None:  # the path's duration
             seconds = self.path.duration
         self.setup = Setup.resolve(task, preset=preset, flyer=flyer, observations=observations,
@@ -283,8 +292,9 @@ class PathEnv(FlightEnv):
     Path following: fly along a path of points in time, upright (``tombo.tasks.path``, beyond
     the seed; the pilot preset's task, which ``tombo train --preset pilot`` trains and
     ``tombo fly`` flies). Each episode draws a random path from the flight's start point, as
-    training draws them (``task.path_*``: legs of random length, speed, turn and climb, a share
-    holding their point; ``tombo.paths.random_paths``), or follows a given one (``path``). By
+    training draws them (from the same distribution, ``task.path_*``: legs of random length,
+    speed, turn and climb, a share holding their point; ``tombo.paths.random_paths``), or
+    follows a given one (``path``). By
     default the pilot preset's settings: the real-size anax (18 actions), its observations
     (``"path"``), winds, turbulence and gusts drawn per episode, 15 s episodes.
 
@@ -317,7 +327,9 @@ class PathEnv(FlightEnv):
     after the start), ``reward_altitude_wide`` and the natural-flight costs as ``HoverEnv``
     has them, the spin cost counted from the heading rate the path asks for
     (``PathTask.asked_rate``). An episode's return is the task's fitness of the same flight
-    along the same path (tested). ``info["path_distance_m"]``: the distance from the path's
+    along the same path where it does not touch down (tested; after a touch, which ends the
+    episode, training goes on scoring the landed state, as for ``HoverEnv``).
+    ``info["path_distance_m"]``: the distance from the path's
     point after the step (``tombo fly``'s ``path_rmse_m`` is its RMS).
 
     ## Starting State
@@ -329,7 +341,10 @@ class PathEnv(FlightEnv):
 
     ## Episode End
     As ``HoverEnv``: ``terminated`` on a ground touch or failure, ``truncated`` at
-    ``episode.seconds`` (with ``path`` and no ``seconds``: the path's duration).
+    ``episode.seconds`` (with ``path`` and no ``seconds``: the path's duration). The length is
+    the environment's: a path given at ``reset`` is flown for that long (a longer one is cut
+    short, a shorter one's last point held), and the vector env's autoreset flies the
+    environment's path (or a random one) again, not the last reset's.
 
     ## Arguments
     As ``HoverEnv``'s, with ``preset`` ("pilot") and ``path`` (None): a

@@ -342,7 +342,8 @@ class Flights:
         ``ids[j]`` (random drag points, turbulence), or None to draw it from ``rngs[j]``, which
         then draws the start state and the wind (the config's ``[start]`` and ``wind.random_*``,
         as ``tombo.variation`` draws them per flight) and, for a path task, the path from the
-        start point (the task's ``paths``, as training draws them). ``given[j]`` (a path
+        start point (the task's ``paths``: training's distribution, from this generator rather
+        than training's own path stream). ``given[j]`` (a path
         task's): a path to follow instead; the flight then starts at its first point, level,
         at rest, heading along it (as ``tombo fly``), and no start is drawn."""
         ids = np.asarray(ids, dtype=np.intp)
@@ -363,7 +364,7 @@ class Flights:
                       for rng, seed in zip(rngs, seeds, strict=True)], dtype=UINT64)
         self.ev.reset(s, ids)
         c, m = self.setup.config, self.setup.model
-        seconds = self.setup.steps * self.setup.control_dt
+        path_s = c["episode"]["seconds"]  # the paths' length, as training draws them
         for j, (i, rng) in enumerate(zip(ids, rngs, strict=True)):
             if given[j] is not None:
                 from tombo.pilot import start_state
@@ -386,7 +387,7 @@ class Flights:
             self.fields[i] = None if field.still else field
             if self.follows:
                 self._follow(i, given[j] if given[j] is not None else self.setup.task.paths(
-                    rng, self.ev.qpos[i, None, :3].copy(), seconds)[0], seconds)
+                    rng, self.ev.qpos[i, None, :3].copy(), path_s)[0], path_s)
         self.seeds[ids] = s
         self.k[ids] = 0
         self.natural.reset(ids)

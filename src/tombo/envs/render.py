@@ -89,14 +89,14 @@ class FrameRenderer:
         mujoco.mj_camlight(self.model, self.data)
         self.camera.lookat[:] = qpos[:3]
         self.renderer.update_scene(self.data, camera=self.camera)
-        if plan is not None:
-            self.video.draw_path(self.renderer.scene, *plan, t,
-                                 max(1.5, 3.0 * self.height / 480), self.video.PLANNED_COLORS)
         points = np.array(path[-self.video.MAX_PATH_POINTS:])
         if len(points) > 1:
             times = np.arange(len(points), dtype=float)
             self.video.draw_path(self.renderer.scene, times, points, times[-1],
                                  max(1.5, 3.0 * self.height / 480))
+        if plan is not None:  # (after the flown trail: a long plan may fill the scene)
+            self.video.draw_path(self.renderer.scene, *plan, t,
+                                 max(1.5, 3.0 * self.height / 480), self.video.PLANNED_COLORS)
         return self.renderer.render().copy()
 
     def close(self) -> None:

@@ -26,7 +26,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from tombo import sim
-from tombo.envs.env import RENDER_SIZE, as_path, spaces_of
+from tombo.envs.env import RENDER_SIZE, as_path, check_follows, spaces_of
 from tombo.envs.flights import Flights, Setup
 
 
@@ -47,6 +47,7 @@ class FlightVectorEnv(VectorEnv):
                              f"None, got {render_mode!r}")
         self.num_envs = int(num_envs)
         self.path = as_path(path)
+        check_follows(task, self.path)
         if self.path is not None and kwargs.get("seconds") is None:  # the path's duration
             kwargs["seconds"] = self.path.duration
         self.setup = Setup.resolve(task, **kwargs)
