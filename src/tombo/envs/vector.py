@@ -11,7 +11,9 @@ computed for all N at once in numpy. Autoreset is Gymnasium's default, next-step
 episode ended ignores that flight's action, starts its next episode (unseeded: from its own
 generator, as a single env's ``reset()``) and returns its first observation with reward 0,
 ``terminated`` and ``truncated`` False and ``info["sim_seed"]``. ``reset(options={"reset_mask":
-mask})`` resets only the flights where ``mask`` is True.
+mask})`` resets only the flights where ``mask`` is True; for the path task,
+``options={"path": p}`` gives those flights the path ``p`` (or a list: one per flight, None for
+the environment's) for that episode, and ``info["path"]`` holds each reset flight's path.
 
 Infos are Gymnasium's vector infos: each key an (N,) array with a boolean mask ``_key`` of the
 flights it holds for (the step's ``reward_<term>``, ``time``, ``touched``, ``failed`` for the
