@@ -9,8 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from tombo import paths, sim
-from tombo.envs.flights import Flights, Setup, observation_bounds
-from tombo.variation import PATH_TASKS
+from tombo.envs.flights import Flights, Setup, check_follows, observation_bounds
 
 RENDER_SIZE = (480, 480)  # (width, height) of a frame [pixels]
 
@@ -33,11 +32,13 @@ def as_path(path) -> paths.FlightPath | None:
                     f"{type(path).__name__}")
 
 
-def check_follows(task: str, path) -> None:
-    """A path is for the path tasks: ValueError naming the fix otherwise."""
-    if path is not None and task not in PATH_TASKS:
-        raise ValueError(f"the {task!r} task follows no path: a path is for the path task "
-                         f"(tombo/Path-v0)")
+def env_path(task: str, path, seconds: float | None) -> tuple[paths.FlightPath | None,
+                                                             float | None]:
+    """An environment's path (``as_path``; refused for a fixed-point task) and its episode
+    length: ``seconds``, or with a path and no ``seconds`` the path's duration."""
+    path = as_path(path)
+    check_follows(task, path)
+    return path, path.duration if path is not None and seconds is None else seconds
 
 
 def step_info(step, i: int, time: float) -> dict:
@@ -66,10 +67,7 @@ class FlightEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or "
                              f"None, got {render_mode!r}")
-        self.path = as_path(path)
-        check_follows(task, self.path)
-        if self.path is not None and seconds is None:  # the path's duration
-            seconds = self.path.duration
+        self.path, seconds = env_path(task, path, seconds)
         self.setup = Setup.resolve(task, preset=preset, flyer=flyer, observations=observations,
                                    wind=wind, turbulence=turbulence, drag=drag,
                                    seconds=seconds, outputs=outputs, overrides=overrides)

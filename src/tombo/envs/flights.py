@@ -36,7 +36,7 @@ from tombo import observations, paths, sim, variation, wings
 from tombo.controllers.ann import DRAGONFLY_OUTPUTS, dragonfly_commands
 from tombo.model import WINGS
 from tombo.observations import PATH_SETS
-from tombo.tasks.base import step_length, window_steps
+from tombo.tasks.base import window_steps
 from tombo.tasks.hover import gate
 from tombo.variation import PATH_TASKS
 from tombo.wind import Wind, WindConfig, draw_winds
@@ -236,6 +236,13 @@ class NaturalCosts:
         return {name: -self.weights[name] * (cost + left) for name, cost in costs.items()}
 
 
+def check_follows(task: str, path) -> None:
+    """A path is for the path tasks: ValueError naming the fix otherwise."""
+    if path is not None and task not in PATH_TASKS:
+        raise ValueError(f"the {task!r} task follows no path: a path is for the path task "
+                         f"(tombo/Path-v0)")
+
+
 class PathVelocity:
     """The path task's velocity term (``tombo.tasks.path``) one control step at a time: each
     flight's positions and path points at the ends of its last ``velocity_window`` steps are
@@ -246,8 +253,7 @@ class PathVelocity:
         self.weight, self.scale = float(task.w_velocity), float(task.velocity_scale)
         self.dt = float(control_dt)
         # the window as the task counts it from the record's step times
-        times = np.arange(1, steps + 1) * self.dt
-        self.window = max(1, int(round(task.velocity_window / step_length(times))))
+        self.window = task.velocity_steps(np.arange(1, steps + 1) * self.dt)
         self.position = np.full((num, self.window + 1, 3), np.nan)  # the newest last
         self.point = np.full((num, self.window + 1, 3), np.nan)
 
@@ -353,10 +359,8 @@ class Flights:
         if len(given) != len(ids):
             raise ValueError(f"given must have one path (or None) per flight, {len(ids)}, "
                              f"got {len(given)}")
-        if not self.follows and any(p is not None for p in given):
-            raise ValueError(f"the {self.setup.task.name!r} task follows no path: a path is "
-                             f"for the path task (tombo/Path-v0)")
         for p in given:
+            check_follows(self.setup.task.name, p)
             if p is not None and not isinstance(p, paths.FlightPath):
                 raise TypeError(f"a path must be a tombo.paths.FlightPath (tombo.paths.load "
                                 f"reads a .csv or .json file), got {type(p).__name__}")
@@ -422,9 +426,8 @@ class Flights:
         if not len(ids):
             return np.empty((0, 9))
         dt, last = self.setup.control_dt, self.plan_position.shape[1] - 1
-        t = k * dt
-        now = np.minimum(np.rint(t / dt).astype(np.intp), last)
-        ahead = np.minimum(np.rint((t + observations.AHEAD) / dt).astype(np.intp), last)
+        now = np.minimum(k, last)  # (the Guide's sample nearest k dt is sample k)
+        ahead = np.minimum(np.rint((k * dt + observations.AHEAD) / dt).astype(np.intp), last)
         return np.concatenate([self.plan_position[ids, now], self.plan_velocity[ids, now],
                                self.plan_velocity[ids, ahead]], axis=1)
 

@@ -28,7 +28,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from tombo import sim
-from tombo.envs.env import RENDER_SIZE, as_path, check_follows, spaces_of
+from tombo.envs.env import RENDER_SIZE, as_path, env_path, spaces_of
 from tombo.envs.flights import Flights, Setup
 
 
@@ -48,10 +48,7 @@ class FlightVectorEnv(VectorEnv):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or "
                              f"None, got {render_mode!r}")
         self.num_envs = int(num_envs)
-        self.path = as_path(path)
-        check_follows(task, self.path)
-        if self.path is not None and kwargs.get("seconds") is None:  # the path's duration
-            kwargs["seconds"] = self.path.duration
+        self.path, kwargs["seconds"] = env_path(task, path, kwargs.get("seconds"))
         self.setup = Setup.resolve(task, **kwargs)
         self.flights = Flights(self.setup, self.num_envs, threads=threads,
                                track_path=render_mode is not None)

@@ -141,12 +141,16 @@ class PathTask(AltitudeTask):
             terms["velocity"] = self.w_velocity * self.velocity_term(result, target, g)
         return terms
 
+    def velocity_steps(self, time: np.ndarray) -> int:
+        """The velocity window in control steps of a record's step end times ``time``."""
+        return max(1, int(round(self.velocity_window / step_length(time))))
+
     def velocity_term(self, result, target, g) -> np.ndarray:
         """sum_i g_i / ((|v_i - u_i| / velocity_scale)^2 + 1) over the airborne steps a whole
         window after the start (module docstring), (P,): a landed flyer's held state earns
         nothing, even where the path stands still."""
         t = result.time
-        w = max(1, int(round(self.velocity_window / step_length(t))))
+        w = self.velocity_steps(t)
         if len(t) <= w:
             return np.zeros(len(result.altitude))
         pos = np.concatenate([result.horizontal, result.altitude[..., None]], axis=2)
