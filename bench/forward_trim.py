@@ -90,7 +90,10 @@ def held(m, commands: np.ndarray, pitch: float, speed: float) -> tuple[np.ndarra
     return np.array([acc[0], acc[2], acc[4]]), (d.plugin_state[work] - w0) / (n * m.opt.timestep)
 
 
-def search(m, speed: float, evals: int, seed: int, z0=None) -> tuple[dict, np.ndarray]:
+def search(m, speed: float, evals: int, seed: int, z0=None,
+           fixed_pitch: float | None = None) -> tuple[dict, np.ndarray]:
+    """CMA-ES for a trim at ``speed``: the commands and the pitch, or the commands alone at
+    ``fixed_pitch`` [rad] (nose down positive)."""
     import cma
 
     ranges = wings.command_ranges(m)
@@ -99,7 +102,8 @@ def search(m, speed: float, evals: int, seed: int, z0=None) -> tuple[dict, np.nd
     def decode(z):
         z = np.asarray(z)
         x = 1.0 / (1.0 + np.exp(-z[:10]))
-        return commands_from(x, ranges), MAX_PITCH * np.tanh(z[10])
+        return commands_from(x, ranges), (MAX_PITCH * np.tanh(z[10]) if fixed_pitch is None
+                                          else fixed_pitch)
 
     def cost(z):
         c, pitch = decode(z)
@@ -110,7 +114,9 @@ def search(m, speed: float, evals: int, seed: int, z0=None) -> tuple[dict, np.nd
         trim = cfg.load(preset="dragonfly")["network"]["dragonfly_trim"]
         x0 = np.array([trim[0] / 40, trim[1] / 0.9, 0.5, trim[3] / 1.4, trim[4] / 1.4,
                        trim[1] / 0.9, 0.5, trim[3] / 1.4, trim[4] / 1.4, 1.0 - 1e-3])
-        z0 = np.append(np.log(x0 / (1 - x0)), 0.0)
+        z0 = np.log(x0 / (1 - x0))
+        if fixed_pitch is None:
+            z0 = np.append(z0, 0.0)
     es = cma.CMAEvolutionStrategy(z0, 0.5, {"seed": seed + 1, "maxfevals": evals,
                                             "verbose": -9})
     es.optimize(cost)
@@ -133,6 +139,8 @@ def main(argv=None) -> int:
     p.add_argument("--speeds", default="0,1,2,3")
     p.add_argument("--evals", type=int, default=1500)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--pitch", type=float, default=None,
+                   help="hold the body at this pitch [deg, nose down +] instead of searching it")
     p.add_argument("--out")
     a = p.parse_args(argv)
     m = model()
@@ -140,12 +148,13 @@ def main(argv=None) -> int:
     still, _ = held(m, np.zeros((4, 6)), 0.0, 0.0)
     out = {"free_fall_up_g": still[1] / G, "speeds": []}
     z = None
+    pitch = None if a.pitch is None else float(np.radians(a.pitch))
     for v in (float(s) for s in a.speeds.split(",")):
         t0 = time.perf_counter()
         # each speed's search starts from the last one's trim (a continuation in speed) and,
         # where that is no trim, from the preset's trim stroke too; the better is kept
-        tries = [search(m, v, a.evals, a.seed, z)] + ([search(m, v, a.evals, a.seed)]
-                                                       if z is not None else [])
+        tries = [search(m, v, a.evals, a.seed, z, pitch)] + (
+            [search(m, v, a.evals, a.seed, fixed_pitch=pitch)] if z is not None else [])
         r, z = min(tries, key=lambda t: t[0]["residual_g"])
         r["starts"] = len(tries)
         r["wall_s"] = round(time.perf_counter() - t0, 1)

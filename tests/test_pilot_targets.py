@@ -98,3 +98,41 @@ def test_drift_is_the_offsets_growth_per_minute():
     assert pl.drift(t, np.full_like(t, -0.3)) == pytest.approx(0.0, abs=1e-12)  # one that holds
     assert pl.drift(t, np.where(t > 30, np.nan, 0.01 * t)) == pytest.approx(0.6, rel=1e-9)
     assert pl.drift(t[:1], behind[:1]) == 0.0
+
+
+speed_spec = importlib.util.spec_from_file_location(
+    "pilot_speed", Path(__file__).parent.parent / "bench" / "pilot_speed.py")
+ps = importlib.util.module_from_spec(speed_spec)
+speed_spec.loader.exec_module(ps)
+
+
+def test_pitch_and_tilt_read_the_body_axes_as_the_trim_holds_them():
+    import mujoco
+
+    def quat(axis, angle):
+        return np.r_[np.cos(angle / 2), np.sin(angle / 2) * np.asarray(axis, float)]
+
+    def times(a, b):
+        q = np.zeros(4)
+        mujoco.mju_mulQuat(q, a, b)
+        return q
+
+    # bench/forward_trim.py holds the body nose down by +theta about body y
+    down = np.radians(25.0)
+    held = quat([0, 1, 0], down)
+    # the same pitch at any heading; a roll tilts without pitching
+    yawed = times(quat([0, 0, 1], 2.0), held)
+    rolled = quat([1, 0, 0], np.radians(30.0))
+    pitch, tilt = ps.pitch_and_tilt(np.stack([held, yawed, rolled]))
+    np.testing.assert_allclose(pitch, [25.0, 25.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(tilt, [25.0, 25.0, 30.0], atol=1e-9)
+    # against MuJoCo's rotation matrix for an arbitrary attitude: body x below the horizon,
+    # body z from world z
+    q = times(times(quat([0, 0, 1], -1.1), quat([0, 1, 0], -0.4)), quat([1, 0, 0], 0.7))
+    m = np.zeros(9)
+    mujoco.mju_quat2Mat(m, q)
+    m = m.reshape(3, 3)
+    pitch, tilt = ps.pitch_and_tilt(q[None])
+    assert pitch[0] == pytest.approx(np.degrees(np.arcsin(-m[2, 0])), abs=1e-9)
+    assert tilt[0] == pytest.approx(np.degrees(np.arccos(m[2, 2])), abs=1e-9)
+    assert pitch[0] < 0.0  # nose up: -0.4 rad about y is nose up
