@@ -312,7 +312,11 @@ class Flights:
         # each; made at the first reset)
         self.plan_position: np.ndarray | None = None
         self.plan_velocity: np.ndarray | None = None
-        self.asked = np.full((self.num, setup.steps), np.nan)  # the spin term's asked rate
+        # the heading rate each flight's path asks for at each step: the spin term's (only a
+        # path task with a spin weight needs it)
+        self.asked = None
+        if self.follows and getattr(setup.task, "w_spin", 0.0):
+            self.asked = np.full((self.num, setup.steps), np.nan)
         self.moving = None
         if self.follows and setup.task.w_velocity > 0.0:
             self.moving = PathVelocity(setup.task, self.num, setup.control_dt, setup.steps)
@@ -413,7 +417,7 @@ class Flights:
             self.plan_velocity = np.full_like(self.plan_position, np.nan)
         self.plan_position[i], self.plan_velocity[i] = guide.position[0], guide.velocity[0]
         self.flown[i] = path
-        if getattr(self.setup.task, "w_spin", 0.0):
+        if self.asked is not None:
             n = self.setup.steps
             record = types.SimpleNamespace(target=guide.position[:, 1:n + 1],
                                            time=np.arange(1, n + 1) * dt)
@@ -488,7 +492,7 @@ class Flights:
             if self.natural.any:
                 left = np.where(touched, self.setup.steps - self.k, 0)
                 asked = None
-                if self.follows:
+                if self.asked is not None:
                     asked = self.asked[np.arange(n), np.clip(self.k - 1, 0,
                                                              self.setup.steps - 1)]
                 terms.update(self.natural.step(commands, ev.qpos, ev.qvel, up, self.k, ids,
