@@ -1,4 +1,5 @@
-"""bench/pilot_targets.py's verdicts: issue 20's thresholds, applied to hand-made results."""
+"""The bench scripts of issue 20: pilot_targets.py's verdicts (its thresholds, applied to hand-made
+results), path_lag.py's and pilot_speed.py's geometry, trim_departure.py's records."""
 
 import importlib.util
 import json
@@ -9,10 +10,17 @@ import pytest
 
 from tombo import paths
 
-spec = importlib.util.spec_from_file_location(
-    "pilot_targets", Path(__file__).parent.parent / "bench" / "pilot_targets.py")
-pt = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(pt)
+
+def bench_module(name):
+    """A script of bench/ imported as a module."""
+    spec = importlib.util.spec_from_file_location(
+        name, Path(__file__).parent.parent / "bench" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+pt = bench_module("pilot_targets")
 
 
 def result(**kw):
@@ -62,10 +70,7 @@ def test_the_table_counts_the_seeds_that_meet_each_target(tmp_path):
     assert pt.table([str(short)]).splitlines()[2].startswith("| straight, level, 1 m/s, 4 s |")
 
 
-lag_spec = importlib.util.spec_from_file_location(
-    "path_lag", Path(__file__).parent.parent / "bench" / "path_lag.py")
-pl = importlib.util.module_from_spec(lag_spec)
-lag_spec.loader.exec_module(pl)
+pl = bench_module("path_lag")
 
 
 def test_the_track_errors_split_the_offset_along_across_and_up():
@@ -100,10 +105,7 @@ def test_drift_is_the_offsets_growth_per_minute():
     assert pl.drift(t[:1], behind[:1]) == 0.0
 
 
-speed_spec = importlib.util.spec_from_file_location(
-    "pilot_speed", Path(__file__).parent.parent / "bench" / "pilot_speed.py")
-ps = importlib.util.module_from_spec(speed_spec)
-speed_spec.loader.exec_module(ps)
+ps = bench_module("pilot_speed")
 
 
 def test_pitch_and_tilt_read_the_body_axes_as_the_trim_holds_them():
@@ -136,3 +138,22 @@ def test_pitch_and_tilt_read_the_body_axes_as_the_trim_holds_them():
     assert pitch[0] == pytest.approx(np.degrees(np.arcsin(-m[2, 0])), abs=1e-9)
     assert tilt[0] == pytest.approx(np.degrees(np.arccos(m[2, 2])), abs=1e-9)
     assert pitch[0] < 0.0  # nose up: -0.4 rad about y is nose up
+
+
+def test_a_trim_record_flies_the_commands_it_was_found_with():
+    ft, td = bench_module("forward_trim"), bench_module("trim_departure")
+    ranges = np.tile([[0.0, 40.0], [0.0, 0.9], [-0.5, 0.5], [0.0, 1.4], [0.0, 1.4],
+                      [-np.pi, np.pi]], (4, 1, 1))
+    c = ft.commands_from(np.linspace(0.1, 0.9, 10), ranges)
+    record = {"frequency_hz": c[0, 0], "hind_lead_rad": c[2, 5],
+              **{pair: dict(zip(("amplitude", "offset", "attack_down", "attack_up"),
+                                c[row, 1:5].tolist(), strict=True))
+                 for pair, row in (("fore", 0), ("hind", 2))}}
+    np.testing.assert_array_equal(td.commands({"commands": record}), c)
+    # the rotation angle between attitudes: a turn of 30 deg about any axis, either sign of q
+    axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    q = np.r_[np.cos(np.radians(15.0)), np.sin(np.radians(15.0)) * axis]
+    level = np.array([1.0, 0.0, 0.0, 0.0])
+    assert td.attitude_angle(q, level) == pytest.approx(30.0, abs=1e-9)
+    assert td.attitude_angle(-q, level) == pytest.approx(30.0, abs=1e-9)
+    assert td.attitude_angle(level, level) == 0.0
