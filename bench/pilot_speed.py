@@ -3,16 +3,21 @@
     .venv/bin/python bench/pilot_speed.py runs/pilot-seed0 [more pilots ...] [--out FILE.json]
 
 Flies each pilot on straight level paths of 20 s in still air (``bench/pilot_targets.py``'s
-held-out seed, random drag), asked for each speed of ``SPEEDS``, and over the last ``WINDOW`` s
-(or the ``WINDOW`` s before a fall) measures: the ground speed (the horizontal distance flown
-over the time), the mean distance behind the path's point, the body's mean pitch (nose down
-positive, the angle of its x axis below the horizon, as ``bench/forward_trim.py`` holds it)
-and tilt (body up from world up), the mean drive power per body mass, and each command's mean
-over the four wings with the share of control steps at a limit of its range (within
-``testflight.LIMIT_TOLERANCE`` of it). Beside ``bench/forward_trim.py``'s open-loop trims (the
-frequency, amplitude and pitch that a steady flight at each airspeed needs), it says whether a
-pilot that falls short of a speed is held at a command's limit or its muscle budget, or flies
-a slower stroke than the trim's. Prints one line per pilot and speed; ``--out`` writes JSON.
+held-out seed, random drag), asked for each speed of ``SPEEDS``, and measures it while it holds
+the path's height: until it is first ``LOST_M`` below or above the path's altitude (or the
+path ends), over the last ``WINDOW`` s of that time but never the first ``SETTLE`` s (the start
+from rest). Over that window: the speed along the path (the horizontal distance made good
+along the path's direction over the time), the mean horizontal distance from the path's
+point, the body's mean pitch (nose down positive, the angle of its x axis below the horizon,
+as ``bench/forward_trim.py`` holds it) and tilt (body up from world up), the mean drive power
+per body mass, and each command's mean over the four wings with the share of wing-steps at a
+limit of its range (within ``testflight.LIMIT_TOLERANCE`` of it). A flight that loses the
+height before ``SETTLE`` + 1 s has no window (its figures NaN). Each pilot's top training
+speed (``tombo.pilot.speed_limit``, what ``tombo fly`` allows) is printed beside it. Beside
+``bench/forward_trim.py``'s open-loop trims (the stroke and pitch a steady flight at each
+airspeed needs, the body held), it says whether a pilot that falls short of a speed is held at
+a command's limit, or flies a stroke unlike the trims'. Prints one line per pilot and speed;
+``--out`` writes JSON.
 """
 
 from __future__ import annotations
@@ -36,26 +41,10 @@ from tombo.wind import WindConfig  # noqa: E402
 
 SPEEDS = (0.0, 1.0, 1.5, 2.0, 3.0)  # [m/s] asked along the path (0: a hover at the start)
 SECONDS = 20.0  # [s] each path's duration
-WINDOW = 10.0  # [s] measured: the last of the flight (the start from rest left out)
+WINDOW = 10.0  # [s] measured: the last of the time the flight holds the path's height
+SETTLE = 5.0  # [s] the start from rest, never measured
+LOST_M = 1.0  # [m] off the path's altitude: the flight has lost its height (falling, or worse)
 ALTITUDE = 10.0  # [m] the paths' height
-
-
-class Recorder:
-    """A controller wrapper that keeps the first flight's commands (clipped to their ranges,
-    as the simulation applies them) at every control step; the commands pass unchanged."""
-
-    def __init__(self, controller, ranges: np.ndarray):
-        self.controller = controller
-        self.observations = controller.observations
-        self.velocity_filter = controller.velocity_filter
-        self.lo, self.hi = ranges[..., 0], ranges[..., 1]
-        self.commands: list[np.ndarray] = []
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        commands = self.controller(obs)
-        self.commands.append(np.clip(np.asarray(commands, dtype=np.float64)[0],
-                                     self.lo, self.hi))
-        return commands
 
 
 def pitch_and_tilt(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -68,13 +57,27 @@ def pitch_and_tilt(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             np.degrees(np.arccos(np.clip(z_up, -1.0, 1.0))))
 
 
+def held_window(time: np.ndarray, airtime: float, off: np.ndarray) -> tuple[float, np.ndarray]:
+    """How long a flight holds its path's height, and the control steps measured: ``time``
+    (T,) each control step's end, ``off`` (T,) the altitude less the path's (NaN once down).
+    The height is held to the last step before the first one ``LOST_M`` or more off (or
+    after the touch at ``airtime``; to the path's end if never); the steps are those of the
+    last ``WINDOW`` s of that time after the first ``SETTLE`` s, none where the height is held
+    for less than ``SETTLE`` + 1 s."""
+    lost = (time > airtime + 1e-9) | ~(np.abs(off) < LOST_M)
+    first = int(np.argmax(lost)) if lost.any() else len(time)
+    held = float(time[first - 1]) if first > 0 else 0.0
+    if held < SETTLE + 1.0:
+        return held, np.zeros(0, dtype=int)
+    return held, np.flatnonzero((time > max(SETTLE, held - WINDOW)) & (time <= held))
+
+
 def fly_straight(ready: pilot.Pilot, speed: float) -> dict:
     """One straight level path at ``speed``: the figures of the module docstring."""
     config = {**ready.config, "air": {**ready.config["air"], "mode": "random"}}
     model, xml = build_model_and_xml(cfg.model_config(config))
     ranges = wings.command_ranges(model)
-    net = Recorder(MLP.from_genomes(ready.genome[None], cfg.network_spec(config), ranges),
-                   ranges)
+    net = MLP.from_genomes(ready.genome[None], cfg.network_spec(config), ranges)
     evaluator = sim.Evaluator(model, 1, threads=1, control_dt=config["episode"]["control_dt"],
                               model_xml=xml)
     path = paths.straight((0.0, 0.0, ALTITUDE), speed, 0.0, SECONDS)
@@ -82,21 +85,28 @@ def fly_straight(ready: pilot.Pilot, speed: float) -> dict:
     result = evaluator.run(net, SECONDS, seed=SEED, wind=WindConfig(),
                            start=pilot.start_state(model, path), target=guide, record=[0],
                            frame_dt=0.02, stop_on_touch=True)
-    end = min(SECONDS, float(result.airtime[0]))
     t = result.time
-    steps = np.flatnonzero((t > end - WINDOW) & (t <= end))
-    h = result.horizontal[0]
-    flown = np.linalg.norm(h[steps[-1]] - h[steps[0]]) / (t[steps[-1]] - t[steps[0]])
-    behind = np.linalg.norm(h[steps] - result.target[0, steps, :2], axis=1).mean()
-    traj = result.trajectories[0]
-    frames = (traj.time > end - WINDOW) & (traj.time <= end)
-    pitch, tilt = pitch_and_tilt(traj.qpos[frames, 3:7])
-    commands = np.array(net.commands)[steps]  # (n, 4, K)
-    band = LIMIT_TOLERANCE * (net.hi - net.lo)
-    at = (commands - net.lo <= band) | (net.hi - commands <= band)
+    held, steps = held_window(t, float(result.airtime[0]),
+                              result.altitude[0] - result.target[0, :, 2])
+    row = {"asked_m_s": speed, "airtime_s": float(result.airtime[0]), "held_s": held}
     names = wings.commands(model)
-    return {"asked_m_s": speed, "airtime_s": float(result.airtime[0]),
-            "ground_speed_m_s": float(flown), "behind_m": float(behind),
+    if not len(steps):
+        nan = float("nan")
+        return {**row, **dict.fromkeys(("along_m_s", "from_point_m", "pitch_deg", "tilt_deg",
+                                        "power_w_per_kg"), nan),
+                "commands": dict.fromkeys(names, nan), "at_limit": dict.fromkeys(names, nan)}
+    h = result.horizontal[0]
+    way = np.array([np.cos(path.heading()), np.sin(path.heading())])
+    along = float((h[steps[-1]] - h[steps[0]]) @ way / (t[steps[-1]] - t[steps[0]]))
+    from_point = np.linalg.norm(h[steps] - result.target[0, steps, :2], axis=1).mean()
+    traj = result.trajectories[0]
+    frames = (traj.time > t[steps[0]] - 1e-9) & (traj.time <= held + 1e-9)
+    pitch, tilt = pitch_and_tilt(traj.qpos[frames, 3:7])
+    sent = result.commands[0, steps]  # (n, 4, K): fractions of each range
+    lo, hi = ranges[..., 0], ranges[..., 1]
+    at = (sent <= LIMIT_TOLERANCE) | (sent >= 1.0 - LIMIT_TOLERANCE)
+    commands = lo + sent * (hi - lo)
+    return {**row, "along_m_s": along, "from_point_m": float(from_point),
             "pitch_deg": float(pitch.mean()), "tilt_deg": float(tilt.mean()),
             "power_w_per_kg": float(np.nanmean(result.power[0, steps]) / result.body_mass),
             "commands": {n: float(commands[..., i].mean()) for i, n in enumerate(names)},
@@ -108,21 +118,27 @@ def main() -> int:
     parser.add_argument("pilots", nargs="+", help="run directories or controller files")
     parser.add_argument("--out", default=None, help="write the figures as JSON here")
     args = parser.parse_args()
-    out = {"seed": SEED, "seconds": SECONDS, "window_s": WINDOW, "pilots": {}}
+    out = {"seed": SEED, "seconds": SECONDS, "window_s": WINDOW, "settle_s": SETTLE,
+           "lost_m": LOST_M, "pilots": {}}
     for source in args.pilots:
         ready = pilot.prepare(source)
+        top = pilot.speed_limit(ready)[0]
         rows = []
         for speed in SPEEDS:
             r = fly_straight(ready, speed)
             rows.append(r)
             c, lim = r["commands"], r["at_limit"]
-            print(f"{source} asked {speed:g} m/s: up {r['airtime_s']:.1f} s, flown "
-                  f"{r['ground_speed_m_s']:.2f} m/s, {r['behind_m']:.2f} m behind, pitch "
-                  f"{r['pitch_deg']:.1f} deg, tilt {r['tilt_deg']:.1f} deg, "
-                  f"{r['power_w_per_kg']:.1f} W/kg; frequency {c['frequency']:.1f} Hz, "
+            head = (f"{source} (trained to {top:g} m/s) asked {speed:g} m/s: up "
+                    f"{r['airtime_s']:.1f} s, at its height {r['held_s']:.1f} s")
+            if not np.isfinite(r["along_m_s"]):
+                print(f"{head}: lost its height before {SETTLE + 1.0:g} s", flush=True)
+                continue
+            print(f"{head}; {r['along_m_s']:.2f} m/s along the path, {r['from_point_m']:.2f} m "
+                  f"from its point, pitch {r['pitch_deg']:.1f} deg, tilt {r['tilt_deg']:.1f} "
+                  f"deg, {r['power_w_per_kg']:.1f} W/kg; frequency {c['frequency']:.1f} Hz, "
                   f"amplitude {c['amplitude']:.2f} rad ({lim['amplitude']:.0%} at a limit)",
                   flush=True)
-        out["pilots"][str(source)] = rows
+        out["pilots"][str(source)] = {"trained_to_m_s": top, "speeds": rows}
     if args.out:
         write_text(args.out, json.dumps(out, indent=1) + "\n")
     return 0

@@ -157,3 +157,23 @@ def test_a_trim_record_flies_the_commands_it_was_found_with():
     assert td.attitude_angle(q, level) == pytest.approx(30.0, abs=1e-9)
     assert td.attitude_angle(-q, level) == pytest.approx(30.0, abs=1e-9)
     assert td.attitude_angle(level, level) == 0.0
+
+
+def test_the_speed_window_ends_where_the_flight_loses_its_height():
+    t = np.arange(1, 2001) * 0.01  # 20 s of 10 ms control steps
+    level = np.zeros_like(t)
+    held, steps = ps.held_window(t, 20.0, level)  # never lost: the last 10 s
+    assert held == pytest.approx(20.0) and t[steps[0]] == pytest.approx(10.01)
+    assert t[steps[-1]] == pytest.approx(20.0)
+    sinking = -0.125 * t  # 1 m below the path at 8 s: the 3 s after the first 5
+    held, steps = ps.held_window(t, 20.0, sinking)
+    assert held == pytest.approx(7.99)  # the last step less than 1 m off
+    assert t[steps[0]] == pytest.approx(5.01) and t[steps[-1]] == pytest.approx(7.99)
+    # a touch at 12 s while still at the height ends it too (the altitude NaN after it)
+    down = np.where(t > 12.0, np.nan, level)
+    held, steps = ps.held_window(t, 12.0, down)
+    assert held == pytest.approx(12.0) and t[steps[-1]] == pytest.approx(12.0)
+    assert t[steps[0]] == pytest.approx(5.01)
+    # lost before 6 s: nothing measured
+    held, steps = ps.held_window(t, 20.0, -0.5 * t)
+    assert held == pytest.approx(1.99) and len(steps) == 0
