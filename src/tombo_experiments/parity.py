@@ -72,8 +72,8 @@ class Variation:
 # then, over 5 too, the clipped outputs (as faithful, longer at p 0.049 alone) and the binary
 # tournament (one of its 3 flew the whole test); then the clipped outputs over all 10 (2 of its
 # 5 reached ~90 s), the 60.6 Hz control (p 0.013 over 5, short of Holm's correction) and the
-# held twist; then sigma 0.1 and the binary tournament; then the logistic hidden units; the
-# rest to 10 as the budget allows.
+# held twist; then sigma 0.1 and the binary tournament; then the logistic hidden units; then
+# the uniform mutation; the rest to 10 as the budget allows.
 VARIATIONS = (
     Variation("cd2", {"air.cd": 2.0}, "drag coefficient C_D (Eq. 1 names it, gives no value)",
               "1.2: a square flat plate broadside to the flow (1.17-1.28)",
@@ -90,7 +90,7 @@ VARIATIONS = (
     Variation("uniform-mutation", {"ga.mutation": "uniform"}, "GA mutation operator",
               "gaussian, sigma 0.3 (a local step)",
               "uniform: a mutated gene drawn afresh from the initial distribution, the classic "
-              "GA's operator", True, 3),
+              "GA's operator", True, 10),
     Variation("roulette", {"ga.selection": "roulette"}, "GA parent selection",
               "tournament of 3 (depends on the fitness's order only)",
               "roulette: fitness-proportional (less the worst finite fitness), the simple GA's "
