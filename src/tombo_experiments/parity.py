@@ -73,7 +73,7 @@ class Variation:
 # tournament (one of its 3 flew the whole test); then the clipped outputs over all 10 (2 of its
 # 5 reached ~90 s), the 60.6 Hz control (p 0.013 over 5, short of Holm's correction) and the
 # held twist; then sigma 0.1 and the binary tournament; then the logistic hidden units; then
-# the uniform mutation; the rest to 10 as the budget allows.
+# the uniform mutation and the roulette selection; the rest to 10 as the budget allows.
 VARIATIONS = (
     Variation("cd2", {"air.cd": 2.0}, "drag coefficient C_D (Eq. 1 names it, gives no value)",
               "1.2: a square flat plate broadside to the flow (1.17-1.28)",
@@ -94,7 +94,7 @@ VARIATIONS = (
     Variation("roulette", {"ga.selection": "roulette"}, "GA parent selection",
               "tournament of 3 (depends on the fitness's order only)",
               "roulette: fitness-proportional (less the worst finite fitness), the simple GA's "
-              "selection", True, 3),
+              "selection", True, 10),
     Variation("elites1", {"ga.elites": 1}, "number of elites (\"elitist\")",
               "2 of 50: the best and the runner-up",
               "1: the best alone, the least that \"elitist\" needs", True, 3),
