@@ -73,7 +73,8 @@ class Variation:
 # tournament (one of its 3 flew the whole test); then the clipped outputs over all 10 (2 of its
 # 5 reached ~90 s), the 60.6 Hz control (p 0.013 over 5, short of Holm's correction) and the
 # held twist; then sigma 0.1 and the binary tournament; then the logistic hidden units; then
-# the uniform mutation and the roulette selection; the rest to 10 as the budget allows.
+# the uniform mutation, the roulette selection and the single elite; the rest to 10 as the
+# budget allows.
 VARIATIONS = (
     Variation("cd2", {"air.cd": 2.0}, "drag coefficient C_D (Eq. 1 names it, gives no value)",
               "1.2: a square flat plate broadside to the flow (1.17-1.28)",
@@ -97,7 +98,7 @@ VARIATIONS = (
               "selection", True, 10),
     Variation("elites1", {"ga.elites": 1}, "number of elites (\"elitist\")",
               "2 of 50: the best and the runner-up",
-              "1: the best alone, the least that \"elitist\" needs", True, 3),
+              "1: the best alone, the least that \"elitist\" needs", True, 10),
     Variation("tournament2", {"ga.tournament_size": 2}, "GA tournament size",
               "3 (moderate pressure: the best is a parent ~3x as often as the average)",
               "2: the binary tournament, the commonest (Goldberg & Deb 1991), gentler pressure",
