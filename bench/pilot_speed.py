@@ -11,13 +11,13 @@ along the path's direction over the time), the mean horizontal distance from the
 point, the body's mean pitch (nose down positive, the angle of its x axis below the horizon,
 as ``bench/forward_trim.py`` holds it) and tilt (body up from world up), the mean drive power
 per body mass, and each command's mean over the four wings with the share of wing-steps at a
-limit of its range (within ``testflight.LIMIT_TOLERANCE`` of it). A flight that loses the
-height before ``SETTLE`` + 1 s has no window (its figures NaN). Each pilot's top training
-speed (``tombo.pilot.speed_limit``, what ``tombo fly`` allows) is printed beside it. Beside
-``bench/forward_trim.py``'s open-loop trims (the stroke and pitch a steady flight at each
-airspeed needs, the body held), it says whether a pilot that falls short of a speed is held at
-a command's limit, or flies a stroke unlike the trims'. Prints one line per pilot and speed;
-``--out`` writes JSON.
+limit of its range (within ``testflight.LIMIT_TOLERANCE`` of it). A flight that holds the
+height for less than ``SETTLE`` + 1 s has no window (its figures null). Each pilot's top
+training speed (``tombo.pilot.speed_limit``, what ``tombo fly`` allows) is printed beside it.
+Beside ``bench/forward_trim.py``'s open-loop trims (the stroke and pitch a steady flight at
+each airspeed needs, the body held), it says whether a pilot that falls short of a speed is
+held at a command's limit, or flies a stroke unlike the trims'. Prints one line per pilot and
+speed; ``--out`` writes JSON.
 """
 
 from __future__ import annotations
@@ -90,11 +90,10 @@ def fly_straight(ready: pilot.Pilot, speed: float) -> dict:
                               result.altitude[0] - result.target[0, :, 2])
     row = {"asked_m_s": speed, "airtime_s": float(result.airtime[0]), "held_s": held}
     names = wings.commands(model)
-    if not len(steps):
-        nan = float("nan")
+    if not len(steps):  # nothing measured: null in the JSON
         return {**row, **dict.fromkeys(("along_m_s", "from_point_m", "pitch_deg", "tilt_deg",
-                                        "power_w_per_kg"), nan),
-                "commands": dict.fromkeys(names, nan), "at_limit": dict.fromkeys(names, nan)}
+                                        "power_w_per_kg")),
+                "commands": dict.fromkeys(names), "at_limit": dict.fromkeys(names)}
     h = result.horizontal[0]
     way = np.array([np.cos(path.heading()), np.sin(path.heading())])
     along = float((h[steps[-1]] - h[steps[0]]) @ way / (t[steps[-1]] - t[steps[0]]))
@@ -130,7 +129,7 @@ def main() -> int:
             c, lim = r["commands"], r["at_limit"]
             head = (f"{source} (trained to {top:g} m/s) asked {speed:g} m/s: up "
                     f"{r['airtime_s']:.1f} s, at its height {r['held_s']:.1f} s")
-            if not np.isfinite(r["along_m_s"]):
+            if r["along_m_s"] is None:
                 print(f"{head}: lost its height before {SETTLE + 1.0:g} s", flush=True)
                 continue
             print(f"{head}; {r['along_m_s']:.2f} m/s along the path, {r['from_point_m']:.2f} m "
