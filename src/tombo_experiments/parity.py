@@ -73,8 +73,8 @@ class Variation:
 # tournament (one of its 3 flew the whole test); then the clipped outputs over all 10 (2 of its
 # 5 reached ~90 s), the 60.6 Hz control (p 0.013 over 5, short of Holm's correction) and the
 # held twist; then sigma 0.1 and the binary tournament; then the logistic hidden units; then
-# the uniform mutation, the roulette selection and the single elite; the rest to 10 as the
-# budget allows.
+# the uniform mutation, the roulette selection, the single elite and the wide amplitude: every
+# reading over all 10.
 VARIATIONS = (
     Variation("cd2", {"air.cd": 2.0}, "drag coefficient C_D (Eq. 1 names it, gives no value)",
               "1.2: a square flat plate broadside to the flow (1.17-1.28)",
@@ -117,7 +117,7 @@ VARIATIONS = (
               "0-40 Hz, 0-1.2 rad of flap (+-69 deg), +-1.5 rad of twist (+-86 deg)",
               "the flap's whole quarter turn: 0-1.5708 rad (+-90 deg, a wing swept from "
               "straight up to straight down), the other ranges kept (the twist's is within 4.1 "
-              "deg of a quarter turn already)", True, 3),
+              "deg of a quarter turn already)", True, 10),
     Variation("clipped-outputs", {"network.output_activation": "clipped"},
               "the output activation", "logistic, mapped linearly onto each command's range",
               "clipped: linear output units (the sigmoid's slope at zero) clipped to the range, "
