@@ -62,22 +62,29 @@ def commands_from(x: np.ndarray, ranges: np.ndarray) -> np.ndarray:
     return c
 
 
-def held(m, commands: np.ndarray, pitch: float, speed: float) -> tuple[np.ndarray, float]:
-    """Mean free-joint acceleration (forward, vertical [m/s^2], pitch [rad/s^2]) over two
-    beats at the held state, and the mean positive drive power [W]."""
+def held_start(m, commands: np.ndarray, pitch: float, speed: float):
+    """A new MjData beating ``commands`` (4, 6) with the body at the held state: pitched
+    ``pitch`` [rad] nose down about body y, moving level at ``speed`` along world x (its
+    heading); and that state's free-joint qpos (7,) and qvel (6,), to reset it to."""
     d = mujoco.MjData(m)
-    ids = wings.actuator_ids(m)
-    d.ctrl[ids.ravel()] = commands.ravel()
-    work = wings.state_slots(m)[0]
+    d.ctrl[wings.actuator_ids(m).ravel()] = commands.ravel()
     q0 = d.qpos[:7].copy()
     q0[3:7] = [np.cos(pitch / 2), 0.0, np.sin(pitch / 2), 0.0]  # about body y: nose down
     v0 = np.zeros(6)
     v0[0] = speed  # along the heading (world x), level
+    d.qpos[:7], d.qvel[:6] = q0, v0
+    return d, q0, v0
+
+
+def held(m, commands: np.ndarray, pitch: float, speed: float) -> tuple[np.ndarray, float]:
+    """Mean free-joint acceleration (forward, vertical [m/s^2], pitch [rad/s^2]) over two
+    beats at the held state, and the mean positive drive power [W]."""
+    d, q0, v0 = held_start(m, commands, pitch, speed)
+    work = wings.state_slots(m)[0]
     f = max(commands[0, 0], 1.0)
     warm = int(round(WARM_S / m.opt.timestep))
     n = int(round(2.0 / f / m.opt.timestep))
     acc = np.zeros(6)
-    d.qpos[:7], d.qvel[:6] = q0, v0
     for k in range(warm + n):
         if k == warm:
             w0 = d.plugin_state[work]

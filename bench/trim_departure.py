@@ -27,8 +27,8 @@ import mujoco
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-import forward_trim  # noqa: E402  (the held probe's model, warm-up and pitch convention)
-from tombo import wings  # noqa: E402
+import forward_trim  # noqa: E402  (the held probe's model, held state and warm-up)
+from pilot_speed import pitch_and_tilt  # noqa: E402
 from tombo.io import write_text  # noqa: E402
 
 FREE_S = 2.0  # [s] flown free at most
@@ -54,15 +54,9 @@ def attitude_angle(q: np.ndarray, ref: np.ndarray) -> float:
 
 def depart(m: mujoco.MjModel, trim: dict) -> dict:
     """Fly ``trim`` free after the warm-up: the departure time and the state then."""
-    pitch, speed = np.radians(trim["pitch_deg"]), trim["speed_m_s"]
-    d = mujoco.MjData(m)
-    d.ctrl[wings.actuator_ids(m).ravel()] = commands(trim).ravel()
-    q0 = d.qpos[:7].copy()
-    q0[3:7] = [np.cos(pitch / 2), 0.0, np.sin(pitch / 2), 0.0]  # nose down, as forward_trim
-    v0 = np.zeros(6)
-    v0[0] = speed
+    speed = trim["speed_m_s"]
+    d, q0, v0 = forward_trim.held_start(m, commands(trim), np.radians(trim["pitch_deg"]), speed)
     dt = m.opt.timestep
-    d.qpos[:7], d.qvel[:6] = q0, v0
     for _ in range(int(round(forward_trim.WARM_S / dt))):
         mujoco.mj_step(m, d)
         d.qpos[:7], d.qvel[:6] = q0, v0
@@ -75,8 +69,7 @@ def depart(m: mujoco.MjModel, trim: dict) -> dict:
         largest = max(largest, angle)
         if angle > DEPART_DEG or not np.all(np.isfinite(d.qpos)):
             break
-    w, x, y, z = d.qpos[3:7]
-    now_pitch = np.degrees(np.arcsin(np.clip(-2.0 * (x * z - w * y), -1.0, 1.0)))
+    now_pitch = pitch_and_tilt(d.qpos[None, 3:7])[0][0]
     frequency = trim["commands"]["frequency_hz"]
     return {"speed_m_s": speed, "pitch_deg": trim["pitch_deg"], "residual_g": trim["residual_g"],
             "frequency_hz": frequency, "departed": angle > DEPART_DEG,
