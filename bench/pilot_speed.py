@@ -31,11 +31,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 from pilot_targets import SEED  # noqa: E402
-from tombo import config as cfg  # noqa: E402
-from tombo import paths, pilot, sim, wings  # noqa: E402
-from tombo.controllers.ann import MLP  # noqa: E402
+from tombo import paths, pilot, wings  # noqa: E402
 from tombo.io import write_text  # noqa: E402
-from tombo.model import build_model_and_xml  # noqa: E402
 from tombo.testflight import LIMIT_TOLERANCE  # noqa: E402
 from tombo.wind import WindConfig  # noqa: E402
 
@@ -74,17 +71,10 @@ def held_window(time: np.ndarray, airtime: float, off: np.ndarray) -> tuple[floa
 
 def fly_straight(ready: pilot.Pilot, speed: float) -> dict:
     """One straight level path at ``speed``: the figures of the module docstring."""
-    config = {**ready.config, "air": {**ready.config["air"], "mode": "random"}}
-    model, xml = build_model_and_xml(cfg.model_config(config))
-    ranges = wings.command_ranges(model)
-    net = MLP.from_genomes(ready.genome[None], cfg.network_spec(config), ranges)
-    evaluator = sim.Evaluator(model, 1, threads=1, control_dt=config["episode"]["control_dt"],
-                              model_xml=xml)
     path = paths.straight((0.0, 0.0, ALTITUDE), speed, 0.0, SECONDS)
-    guide = paths.Guide.sample([path], evaluator.control_dt, SECONDS)
-    result = evaluator.run(net, SECONDS, seed=SEED, wind=WindConfig(),
-                           start=pilot.start_state(model, path), target=guide, record=[0],
-                           frame_dt=0.02, stop_on_touch=True)
+    flown = pilot.flight(ready, path, seed=SEED, wind=WindConfig(), threads=1, frame_dt=0.02)
+    result, model = flown.result, flown.model
+    ranges = wings.command_ranges(model)
     t = result.time
     held, steps = held_window(t, float(result.airtime[0]),
                               result.altitude[0] - result.target[0, :, 2])

@@ -113,12 +113,22 @@ def start_state(model: mujoco.MjModel, path: paths.FlightPath) -> tuple[np.ndarr
     return qpos[None], np.zeros((1, model.nv))
 
 
-def fly(pilot: Pilot, path: paths.FlightPath, *, duration: float | None = None,
-        drag: str = "random", seed: int = 0, wind=None, threads: int | None = None,
-        record: bool = True, frame_dt: float = 0.004, progress=None):
-    """Fly ``pilot`` along ``path`` for ``duration`` (default the path's): the report (module
-    docstring) and the recorded trajectory (None unless ``record``). ``wind`` default: the
-    pilot's training config's."""
+@dataclasses.dataclass(frozen=True)
+class Flight:
+    """One flight along a path (``flight``): the simulation's result, the command-limit
+    counter it flew through, the model, how long it was flown [s] and in which wind."""
+
+    result: sim.Result
+    counted: CommandLimits
+    model: mujoco.MjModel
+    seconds: float
+    wind: object  # tombo.wind.WindConfig
+
+
+def flight(pilot: Pilot, path: paths.FlightPath, *, duration: float | None = None,
+           drag: str = "random", seed: int = 0, wind=None, threads: int | None = None,
+           record: bool = True, frame_dt: float = 0.004, progress=None) -> Flight:
+    """Fly ``pilot`` along ``path`` (``fly``'s arguments): the flight, before its report."""
     config = {**pilot.config, "air": {**pilot.config["air"], "mode": drag}}
     seconds = path.duration if duration is None else float(duration)
     model, xml = build_model_and_xml(cfg.model_config(config))
@@ -132,6 +142,18 @@ def fly(pilot: Pilot, path: paths.FlightPath, *, duration: float | None = None,
     result = evaluator.run(counted, seconds, seed=seed, wind=wind, start=start_state(model, path),
                            target=guide, record=[0] if record else [], frame_dt=frame_dt,
                            stop_on_touch=True, progress=progress)
+    return Flight(result, counted, model, seconds, wind)
+
+
+def fly(pilot: Pilot, path: paths.FlightPath, *, duration: float | None = None,
+        drag: str = "random", seed: int = 0, wind=None, threads: int | None = None,
+        record: bool = True, frame_dt: float = 0.004, progress=None):
+    """Fly ``pilot`` along ``path`` for ``duration`` (default the path's): the report (module
+    docstring) and the recorded trajectory (None unless ``record``). ``wind`` default: the
+    pilot's training config's."""
+    flown = flight(pilot, path, duration=duration, drag=drag, seed=seed, wind=wind,
+                   threads=threads, record=record, frame_dt=frame_dt, progress=progress)
+    result, counted, seconds, wind = flown.result, flown.counted, flown.seconds, flown.wind
     metrics = {**path_metrics(result), **attitude_and_command_metrics(result, counted.shares)}
     airborne = (result.time <= result.airtime[0] + 1e-9) & np.isfinite(result.altitude[0])
     dz = (result.altitude[0] - result.target[0, :, 2])[airborne]
