@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from pilot_targets import SEED, tests  # noqa: E402
+from pilot_targets import SEED, checked, tests  # noqa: E402
 from tombo import pilot  # noqa: E402
 from tombo.io import write_text  # noqa: E402
 
@@ -55,8 +55,9 @@ def drift(time: np.ndarray, part: np.ndarray) -> float:
 
 
 def measure(source) -> dict:
-    """Each test's along / cross / vertical mean and sd [m] and the lag [s] for one pilot."""
-    ready = pilot.prepare(source)
+    """Each test's along / cross / vertical mean and sd [m] and the lag [s] for one pilot (a
+    run directory, controller file or prepared ``tombo.pilot.Pilot``)."""
+    ready = source if isinstance(source, pilot.Pilot) else pilot.prepare(source)
     out = {}
     for name, path, wind in tests(1.0):
         if name not in TESTS:
@@ -82,9 +83,10 @@ def main() -> int:
     parser.add_argument("pilots", nargs="+")
     parser.add_argument("--out", default=None)
     args = parser.parse_args()
+    ready = checked(parser, args.pilots, args.out)
     results = {}
-    for source in args.pilots:
-        results[source] = measure(source)
+    for source, flyer in zip(args.pilots, ready, strict=True):
+        results[source] = measure(flyer)
         for name, r in results[source].items():
             print(f"{source} {name}: path RMS {r['path_rmse_m']:.2f} m; along "
                   f"{r['along_mean_m']:+.2f} (sd {r['along_sd_m']:.2f}), cross "

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from pilot_targets import SEED  # noqa: E402
+from pilot_targets import SEED, checked  # noqa: E402
 from tombo import paths, pilot, wings  # noqa: E402
 from tombo.io import write_text  # noqa: E402
 from tombo.testflight import LIMIT_TOLERANCE  # noqa: E402
@@ -109,8 +109,7 @@ def main() -> int:
     args = parser.parse_args()
     out = {"seed": SEED, "seconds": SECONDS, "window_s": WINDOW, "settle_s": SETTLE,
            "lost_m": LOST_M, "pilots": {}}
-    for source in args.pilots:
-        ready = pilot.prepare(source)
+    for source, ready in zip(args.pilots, checked(parser, args.pilots, args.out), strict=True):
         top = pilot.speed_limit(ready)[0]
         rows = []
         for speed in SPEEDS:

@@ -42,7 +42,7 @@ import time
 import numpy as np
 
 from tombo import paths, pilot
-from tombo.io import write_text
+from tombo.io import check_writable, write_text
 from tombo.wind import Gust, WindConfig
 from tombo_experiments.dragonfly import heading_rate
 
@@ -123,6 +123,18 @@ def table(files: list[str]) -> str:
     return "\n".join(lines)
 
 
+def checked(parser: argparse.ArgumentParser, sources, out) -> list[pilot.Pilot]:
+    """The pilots ``sources`` prepared (``tombo.pilot.prepare``) and ``out`` checked writable,
+    before any flight; one that cannot be used exits 2 naming it and why (``parser.exit``)."""
+    try:
+        ready = [pilot.prepare(s) for s in sources]
+        if out:
+            check_writable(out)
+    except ValueError as e:  # tombo's ConfigError, RunError and OutputError
+        parser.exit(2, f"{parser.prog}: {e}\n")
+    return ready
+
+
 def tests(scale: float):
     still = WindConfig()
     hold = 300.0 * scale
@@ -150,7 +162,7 @@ def main() -> int:
         return 0
     if not args.pilot:
         parser.error("give a pilot (a run directory or controller file), or --table JSON ...")
-    ready = pilot.prepare(args.pilot)
+    (ready,) = checked(parser, [args.pilot], args.out)
     only = {s for s in args.only.split(",") if s}
     results = {"pilot": args.pilot, "flown_as": ready.how, "seed": SEED, "tests": {}}
     for name, path, wind in tests(0.2 if args.quick else 1.0):

@@ -29,7 +29,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 import forward_trim  # noqa: E402  (the held probe's model, held state and warm-up)
 from pilot_speed import pitch_and_tilt  # noqa: E402
-from tombo.io import write_text  # noqa: E402
+from tombo.io import OutputError, check_writable, write_text  # noqa: E402
 
 FREE_S = 2.0  # [s] flown free at most
 DEPART_DEG = 20.0  # [deg] the attitude's distance from the trim's that counts as departed
@@ -84,10 +84,24 @@ def main() -> int:
     parser.add_argument("trims", nargs="+", help="bench/forward_trim.py --out files")
     parser.add_argument("--out", default=None, help="write the results as JSON here")
     args = parser.parse_args()
+    trims = {}
+    for path in args.trims:  # every file read, and the output checked, before the first flight
+        try:
+            trims[path] = list(json.loads(Path(path).read_text())["speeds"])
+        except OSError as e:
+            parser.exit(2, f"{parser.prog}: cannot read {path} ({e.strerror})\n")
+        except (ValueError, KeyError, TypeError):
+            parser.exit(2, f"{parser.prog}: {path} is not a trim file\ngive files that "
+                        "bench/forward_trim.py --out wrote\n")
+    try:
+        if args.out:
+            check_writable(args.out)
+    except OutputError as e:
+        parser.exit(2, f"{parser.prog}: {e}\n")
     m = forward_trim.model()
     out = []
     for path in args.trims:
-        for trim in json.loads(Path(path).read_text())["speeds"]:
+        for trim in trims[path]:
             r = {"file": path, **depart(m, trim)}
             out.append(r)
             what = (f"departs {DEPART_DEG:g} deg after {r['time_s']:.3f} s ({r['beats']:.1f} "

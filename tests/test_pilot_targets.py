@@ -3,6 +3,7 @@ results), path_lag.py's and pilot_speed.py's geometry, trim_departure.py's recor
 
 import importlib.util
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -177,3 +178,44 @@ def test_the_speed_window_ends_where_the_flight_loses_its_height():
     # lost before 6 s: nothing measured
     held, steps = ps.held_window(t, 20.0, -0.5 * t)
     assert held == pytest.approx(1.99) and len(steps) == 0
+
+
+@pytest.mark.parametrize("module", [pt, pl, ps], ids=["pilot_targets", "path_lag", "pilot_speed"])
+def test_the_pilot_benches_refuse_a_bad_pilot_or_output_before_flying(module, tmp_path,
+                                                                       monkeypatch, capsys):
+    good = str(Path(__file__).parent.parent / "src" / "tombo" / "shipped" / "pilot.npz")
+    missing = str(tmp_path / "missing.npz")
+    flown = []
+    for flies in ("fly", "flight"):
+        monkeypatch.setattr(module.pilot, flies, lambda *a, **k: flown.append(a))
+    out = tmp_path / "out.json"
+    (tmp_path / "no").write_text("a file, not a folder")
+    cases = [([missing, "--out", str(out)], "missing.npz: no such controller file"),
+             ([good, "--out", str(tmp_path / "no" / "x.json")], "is a file, not a folder")]
+    if module is not pt:  # the benches of several pilots check them all before the first flies
+        cases.append(([good, missing, "--out", str(out)], "missing.npz: no such controller file"))
+    for argv, said in cases:
+        monkeypatch.setattr(sys, "argv", [f"{module.__name__}.py", *argv])
+        with pytest.raises(SystemExit) as stop:
+            module.main()
+        assert stop.value.code == 2
+        assert said in capsys.readouterr().err
+    assert flown == [] and not out.exists()
+
+
+def test_trim_departure_refuses_a_bad_trim_file_before_flying(tmp_path, monkeypatch, capsys):
+    td = bench_module("trim_departure")
+    monkeypatch.setattr(td, "depart", lambda *a: pytest.fail("flew before the check"))
+    good = tmp_path / "trims.json"
+    good.write_text(json.dumps({"speeds": []}))
+    (tmp_path / "bad.json").write_text('{"trims": []}')
+    (tmp_path / "no").write_text("a file, not a folder")
+    for argv, said in [([str(tmp_path / "missing.json")], "cannot read"),
+                       ([str(good), str(tmp_path / "bad.json")], "bad.json is not a trim file"),
+                       ([str(good), "--out", str(tmp_path / "no" / "x.json")],
+                        "is a file, not a folder")]:
+        monkeypatch.setattr(sys, "argv", ["trim_departure.py", *argv])
+        with pytest.raises(SystemExit) as stop:
+            td.main()
+        assert stop.value.code == 2
+        assert said in capsys.readouterr().err
