@@ -1,5 +1,7 @@
 """The seed's network: genome layout, activations, output mapping, vectorisation."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -92,6 +94,45 @@ def test_transfer_moves_each_inputs_weights_to_its_name(ranges):
     with pytest.raises(ValueError, match="network hidden is 7, this config's 8"):
         transfer(genome, hover, NetworkSpec(observations="airspeed", hidden=8,
                                             trim=(30.0, 0.9, 1.2)))
+
+
+def test_transfer_adds_the_filtered_offsets_unheard_and_keeps_their_time_constant(ranges):
+    """A station network onto the same set with an offset filter: three more inputs at zero
+    weight, the same commands; a filtered network refuses another time constant, or none."""
+    rng = np.random.default_rng(5)
+    trim = (30.0, 0.9, 1.2)
+    plain = NetworkSpec(observations="station", hidden=6, trim=trim)
+    slow = NetworkSpec(observations="station", hidden=6, trim=trim, offset_filter=2.0)
+    genome = rng.normal(size=plain.size)
+    moved = transfer(genome, plain, slow)
+    assert moved.shape == (slow.size,) and slow.inputs == 21
+    obs = rng.uniform(-1, 1, (4, 21))
+    np.testing.assert_allclose(MLP.from_genomes(moved[None], slow, ranges)(obs),
+                               MLP.from_genomes(genome[None], plain, ranges)(obs[:, :18]),
+                               rtol=1e-12, atol=1e-12)
+    assert not slow.unpack(moved[None])[0][0][18:].any()
+    with pytest.raises(ValueError, match="network offset_filter is 2.0, this config's 1.0"):
+        transfer(moved, slow, dataclasses.replace(slow, offset_filter=1.0))
+    with pytest.raises(ValueError, match="network offset_filter is 2.0, this config's 0.0"):
+        transfer(moved, slow, plain)
+
+
+def test_steering_reads_the_path_inputs_of_a_path_set_only(ranges):
+    """A station set with the three filtered offsets is as wide as a path set: its steering
+    feeds no path velocity forward (the filtered offsets are no velocity)."""
+    rng = np.random.default_rng(6)
+    trim = (30.0, 0.9, 1.2)
+    steered = NetworkSpec(observations="station", hidden=5, trim=trim, offset_filter=1.0,
+                          steer_gain=0.6, steer_speed=1.0)
+    plain = dataclasses.replace(steered, steer_gain=0.0)
+    genome = rng.normal(size=(2, steered.size))
+    obs = rng.uniform(-1, 1, (2, 21))
+    obs[:, 16:18] = [[0.5, 0.0], [0.0, -0.5]]
+    shifted = obs.copy()
+    shifted[:, 11:13] -= [[0.3, 0.0], [0.0, -0.3]]
+    np.testing.assert_allclose(MLP.from_genomes(genome, steered, ranges)(obs),
+                               MLP.from_genomes(genome, plain, ranges)(shifted),
+                               rtol=1e-12, atol=1e-12)
 
 
 def test_steering_commands_a_capped_velocity_towards_the_point(ranges):

@@ -58,9 +58,10 @@ def test_registered_and_make_vec_gives_the_native_vector_env():
 class Recorder:
     """A controller for Evaluator.run that sends given actions and keeps what it saw."""
 
-    def __init__(self, flights, acts, observations, velocity_filter):
+    def __init__(self, flights, acts, observations, velocity_filter, offset_filter=0.0):
         self.flights, self.acts, self.seen = flights, acts, []
         self.observations, self.velocity_filter = observations, velocity_filter
+        self.offset_filter = offset_filter
 
     def __call__(self, obs):
         self.seen.append(obs[0].copy())
@@ -200,13 +201,16 @@ def test_path_env_flies_what_the_evaluator_flies_along_the_path(given, tmp_path)
                  "task.w_command_rate": 20.0, "task.path_legs": [0.2, 0.4],
                  "task.path_speed": [0.5, 1.0], "task.path_hover": 0.3}
     seconds = 0.6 if given else 1.6  # (a random path holds its start for its first second)
+    if given:  # and the filtered offsets beside the path's inputs
+        overrides["network.offset_filter"] = 0.1
     kwargs = dict(seconds=seconds, drag="random", overrides=overrides)
     if given:
         f = tmp_path / "turn.csv"
         f.write_text("t,x,y,z\n0,0,0,0.1\n0.3,0.3,0,0.1\n0.6,0.3,0.3,0.12\n")
         kwargs["path"] = str(f)
     env = gym.make("tombo/Path-v0", **kwargs).unwrapped
-    assert env.observation_space.shape == (24,) and env.setup.steps == round(seconds / 0.01)
+    assert env.observation_space.shape == (27 if given else 24,)
+    assert env.setup.steps == round(seconds / 0.01)
     obs, info = env.reset(seed=3)
     path = info["path"]
     assert isinstance(path, paths.FlightPath)
@@ -218,12 +222,16 @@ def test_path_env_flies_what_the_evaluator_flies_along_the_path(given, tmp_path)
     seen, rewards, infos = play(env, obs, acts)
     n = len(rewards)
     ev = sim.Evaluator(env.setup.model, 1, threads=1)
-    rec = Recorder(env.flights, acts, "path_ahead", env.setup.velocity_filter)
+    rec = Recorder(env.flights, acts, "path_ahead", env.setup.velocity_filter,
+                   env.setup.offset_filter)
     guide = paths.Guide.sample([path], env.setup.control_dt, seconds)
     result = ev.run(rec, seconds, seed=3, wind=env.setup.wind, target=guide, start=start,
                     stop_on_touch=True)
     np.testing.assert_array_equal(np.array(seen), np.array(rec.seen)[:n])
     assert np.abs(np.array(seen)[:, 18:24]).max() > 0.1  # the path moved, and it was seen
+    if given:  # the filtered offsets were seen, within the space's bounds
+        slow = np.array(seen)[:, 24:]
+        assert np.abs(slow).max() > 0.01 and env.observation_space.contains(seen[-1])
     landed = bool(result.touched[0])
     assert landed == given and (n < env.setup.steps) == landed
     terms = env.task.terms(result)

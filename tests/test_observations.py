@@ -61,10 +61,9 @@ def test_station_points_to_the_target_from_the_body():
 class _Recorder:
     """Constant strokes on every wing; keeps what it was shown."""
 
-    observations = "velocity"
-
-    def __init__(self, velocity_filter):
-        self.velocity_filter = velocity_filter
+    def __init__(self, velocity_filter=0.0, observations="velocity", offset_filter=0.0):
+        self.velocity_filter, self.offset_filter = velocity_filter, offset_filter
+        self.observations = observations
         self.seen = []
 
     def __call__(self, obs):
@@ -163,3 +162,68 @@ def test_a_steady_wind_only_carries_an_airspeed_controller_along(obs_set, same):
                                    atol=1e-6)
     else:
         assert np.abs(windy.altitude - still.altitude).max() > 1e-3
+
+
+def test_the_filtered_offset_follows_the_set_in_the_heading_frame():
+    # nose along world +y, 0.5 m below the point; a filtered offset of (3, -1, 0.4) world [m]
+    qpos, qvel = _state(yaw=np.pi / 2, pos=(1.0, 1.0, 9.5))
+    slow = np.array([[3.0, -1.0, 0.4]])
+    for name in ("station", "airspeed_path", "path_ahead"):
+        target = np.array([[4.0, 2.0, 10.0, 0.3, 0.0, 0.1, 0.2, 0.1, 0.0]])
+        plain = observations.observe(name, qpos, qvel, DOFS, target=target)
+        obs = observations.observe(name, qpos, qvel, DOFS, target=target, slow=slow)
+        assert obs.shape == (1, observations.size(name, slow=True))
+        assert observations.size(name, slow=True) == observations.SETS[name] + 3
+        np.testing.assert_array_equal(obs[:, :-3], plain)  # the set's inputs unchanged
+        # forward = world +y: -1; left = world -x: -3, clipped to -2; altitude error -0.4
+        np.testing.assert_allclose(obs[0, -3:], [-1.0, -2.0, -0.4], atol=1e-12)
+        assert observations.names(name, slow=True)[-3:] == observations.SLOW_NAMES
+    np.testing.assert_allclose(observations.offset(qpos, (4.0, 2.0, 10.0)), [[3.0, 1.0, 0.5]])
+    with pytest.raises(ValueError, match="lacks; use one of station"):
+        observations.observe("airspeed", qpos, qvel, DOFS, slow=slow)
+
+
+def test_offset_filter_is_a_first_order_low_pass_of_the_offset_in_world_coordinates():
+    from tombo import sim
+    from tombo.model import build_model
+
+    model = build_model()
+    ev = sim.Evaluator(model, 2, threads=1)
+    target = (0.3, -0.2, 10.4)
+    plain = _Recorder(observations="station")
+    filtered = _Recorder(observations="station", offset_filter=0.2)
+    for controller in (plain, filtered):  # the same flights: the commands ignore the inputs
+        result = ev.run(controller, 0.6, seed=4, target=target)
+    plain_obs, seen = np.array(plain.seen), np.array(filtered.seen)  # (steps, P, 18 / 21)
+    assert seen.shape[2] == 21
+    np.testing.assert_array_equal(seen[:, :, :18], plain_obs)
+    # the offset from the positions each step saw (the start's, then each step's end), then
+    # f(k) = f(k-1) + a (o(k) - f(k-1)), f(0) = o(0), a = dt / (T + dt), turned into the
+    # heading frame of the moment
+    start = model.key("start").qpos[:3]
+    pos = np.concatenate([np.broadcast_to(start, (2, 1, 3)),
+                          np.concatenate([result.horizontal, result.altitude[..., None]],
+                                         axis=2)[:, :-1]], axis=1)  # (P, steps, 3)
+    o = np.asarray(target) - pos
+    a = 0.01 / (0.2 + 0.01)
+    f = o.copy()
+    for k in range(1, o.shape[1]):
+        f[:, k] = f[:, k - 1] + a * (o[:, k] - f[:, k - 1])
+    yaw = np.concatenate([np.zeros((2, 1)), result.heading[:, :-1]], axis=1)
+    c, s = np.cos(yaw), np.sin(yaw)
+    expected = np.stack([c * f[..., 0] + s * f[..., 1], -s * f[..., 0] + c * f[..., 1],
+                         -f[..., 2]], axis=2).transpose(1, 0, 2)
+    np.testing.assert_allclose(seen[:, :, 18:], np.clip(expected, -2, 2), rtol=0, atol=1e-9)
+    # the filtered altitude error lags the sampled one
+    assert not np.allclose(seen[5:, :, 20], seen[5:, :, 9])
+
+
+def test_offset_filter_needs_the_way_to_the_point():
+    from tombo.controllers.ann import NetworkSpec
+
+    with pytest.raises(ValueError, match="offset_filter filters the way to the point"):
+        NetworkSpec(observations="airspeed", offset_filter=1.0)
+    with pytest.raises(ValueError, match="offset_filter must be >= 0"):
+        NetworkSpec(observations="station", offset_filter=-1.0)
+    spec = NetworkSpec(observations="airspeed_path", offset_filter=2.0, outputs=18)
+    assert spec.inputs == 24 and spec.input_names[-3:] == observations.SLOW_NAMES

@@ -79,6 +79,24 @@ turning path's point by that delay times the speed, however well it holds the pa
 comes. The guide that moves the target (``tombo.paths.Guide``) gives it beside the point and the
 velocity, (P, 9).
 
+With an ``offset_filter`` time constant T > 0 (``NetworkSpec``; beyond the seed; sets with the
+way back, ``station`` to ``airspeed_path_ahead``), three inputs follow the set's last:
+
+=====  =====================================================================================
++0, +1 the offset of the point from the thorax (as inputs 16, 17: forward, left in the heading
+       frame), low-pass filtered with time constant T [m]: the filter runs on the offset in
+       world coordinates (``tombo.sim``: f += dt / (T + dt) (o - f), from the start's
+       offset), then turns into the heading frame; clipped to +-``OFFSET_CLIP`` m
++2     the altitude error (as input 9), filtered the same, clipped the same
+=====  =====================================================================================
+
+A network reads only the present: a flyer that holds the path's velocity a little too slowly
+trails its point by an offset that nothing takes back once the weights that answer the offset
+are small (docs/flight-paths.md measures such drifts on the helix). The filtered offset is the
+leaky integral of the offset over T, divided by T: a weight on it acts on a lasting offset as
+on the present one and on a brief one T / dt times less, an integral action a network of the
+present cannot have.
+
 With a ``velocity_filter`` time constant tau > 0 (``NetworkSpec``; beyond the seed), inputs
 10-15 read the body's velocities through a first-order low-pass filter of time constant tau,
 updated at every control step (``tombo.sim``: v_f += dt / (tau + dt) (v - v_f), from the start's
@@ -111,6 +129,11 @@ NAMES = ("sin_roll", "cos_roll", "sin_pitch", "cos_pitch", "altitude",
          "path_forward_speed", "path_left_speed", "path_climb_rate",
          "ahead_forward_speed", "ahead_left_speed", "ahead_climb_rate")
 AIRSPEED_NAMES = (*NAMES[:11], "forward_airspeed", "left_airspeed", *NAMES[13:16])
+# the filtered offsets an ``offset_filter`` adds after a set's inputs
+SLOW_NAMES = ("slow_target_forward", "slow_target_left", "slow_altitude_error")
+SLOW = len(SLOW_NAMES)
+# the sets that an offset_filter may follow: those with the way back (inputs 16, 17)
+OFFSET_SETS = ("station", "airspeed_station", *PATH_SETS)
 RATE_SCALE = 0.1  # s: body rates of ~10 rad/s (a tumble) become ~1
 OFFSET_CLIP = 2.0  # [m]: farther errors look 2 m (the direction still shows the way)
 # [s] how far ahead the ahead sets read the path's velocity: about the 0.2-0.6 s by which the
@@ -118,18 +141,28 @@ OFFSET_CLIP = 2.0  # [m]: farther errors look 2 m (the direction still shows the
 AHEAD = 0.5
 
 
-def names(name: str) -> tuple[str, ...]:
-    """The names of the inputs of the set ``name``, in order."""
-    if name in AIRSPEED_SETS:
-        return (*AIRSPEED_NAMES, *NAMES[16:size(name)])
-    return NAMES[:size(name)]
+def names(name: str, slow: bool = False) -> tuple[str, ...]:
+    """The names of the inputs of the set ``name``, in order; ``slow``: with the filtered
+    offsets of an ``offset_filter`` after them."""
+    n = size(name)
+    base = (*AIRSPEED_NAMES, *NAMES[16:n]) if name in AIRSPEED_SETS else NAMES[:n]
+    return (*base, *SLOW_NAMES) if slow else base
 
 
-def size(name: str) -> int:
-    """Inputs of the set ``name``; ValueError naming the sets for an unknown one."""
+def size(name: str, slow: bool = False) -> int:
+    """Inputs of the set ``name`` (``slow``: with an ``offset_filter``'s three); ValueError
+    naming the sets for an unknown one."""
     if name not in SETS:
         raise ValueError(f"observations must be one of {', '.join(SETS)}, got {name!r}")
-    return SETS[name]
+    return SETS[name] + (SLOW if slow else 0)
+
+
+def offset(qpos: np.ndarray, target) -> np.ndarray:
+    """The point's offset from the thorax in world coordinates (P, 3): what an
+    ``offset_filter`` filters (``target``: (3,), or (1 or P, >= 3) with the point first)."""
+    target = np.asarray(target, dtype=np.float64)
+    target = target[None] if target.ndim == 1 else target
+    return target[:, :3] - qpos[:, :3]
 
 
 def world_up_in_body(qpos: np.ndarray) -> np.ndarray:
@@ -150,12 +183,23 @@ def heading(qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def observe(name: str, qpos: np.ndarray, qvel: np.ndarray, flap_dofs: np.ndarray,
             target=(0.0, 0.0, 10.0), up: np.ndarray | None = None,
-            velocity: np.ndarray | None = None, wind: np.ndarray | None = None) -> np.ndarray:
+            velocity: np.ndarray | None = None, wind: np.ndarray | None = None,
+            slow: np.ndarray | None = None) -> np.ndarray:
     """The observation set ``name`` (P, size(name)) from the batch's state; ``up`` may pass
     ``world_up_in_body(qpos)`` when it is at hand; ``velocity`` (P, 6), the free joint's
     velocities that inputs 10-15 read (default ``qvel[:, :6]``; ``tombo.sim`` passes filtered
     ones under a ``velocity_filter``); ``wind`` (P, 3), the wind around each body [m/s] (set
-    ``airspeed`` and ``airspeed_station``; default still air)."""
+    ``airspeed`` and ``airspeed_station``; default still air); ``slow`` (P, 3), the filtered
+    ``offset`` of an ``offset_filter``: its three inputs follow the set's (P, size(name) + 3)."""
+    if slow is not None:
+        if name not in OFFSET_SETS:
+            raise ValueError(f"an offset filter filters the way to the point, which "
+                             f"observations {name!r} lacks; use one of {', '.join(OFFSET_SETS)}")
+        obs = observe(name, qpos, qvel, flap_dofs, target, up, velocity, wind)
+        c, s = heading(qpos)
+        extra = np.stack([c * slow[:, 0] + s * slow[:, 1], -s * slow[:, 0] + c * slow[:, 1],
+                          -slow[:, 2]], axis=1)
+        return np.concatenate([obs, np.clip(extra, -OFFSET_CLIP, OFFSET_CLIP)], axis=1)
     n = size(name)
     g = world_up_in_body(qpos) if up is None else up
     obs = np.empty((qpos.shape[0], n))

@@ -73,7 +73,8 @@ class Request:
         ``wings.commands``: the seed's frequency Hz, amplitude rad, twist rad, or the
         dragonfly's six; clipped to the command ranges). Its ``observations`` attribute names
         the set it reads (``tombo.observations``; default the seed's nine), its
-        ``velocity_filter`` the time constant of the velocity inputs' filter (default 0); a
+        ``velocity_filter`` the time constant of the velocity inputs' filter (default 0), its
+        ``offset_filter`` that of the filtered offsets it reads besides (default 0: none); a
         network (:class:`tombo.controllers.ann.MLP`) holds one row per individual.
       seconds: simulated duration.
       seed: derives each individual's seed (random drag points, turbulence).
@@ -129,7 +130,12 @@ class Request:
         the seeds resolved to (P,) uint64, the record a tuple of ints, the target a tuple;
         ValueError naming the field that does not fit."""
         P = population
-        observations.size(getattr(self.controller, "observations", "seed"))
+        name = getattr(self.controller, "observations", "seed")
+        observations.size(name)
+        if getattr(self.controller, "offset_filter", 0.0) > 0.0 and \
+                name not in observations.OFFSET_SETS:
+            raise ValueError(f"an offset filter needs the way to the point, which observations "
+                             f"{name!r} lacks")
         networks = getattr(self.controller, "population", P)
         if networks != P:
             raise ValueError(f"the controller holds {networks} networks, the population is {P}")
@@ -352,6 +358,7 @@ class Evaluator:
         seeds, record, skip, stop_on_touch = r.seeds, list(r.record), r.skip, r.stop_on_touch
         obs_set = getattr(controller, "observations", "seed")
         tau = float(getattr(controller, "velocity_filter", 0.0))
+        tau_slow = float(getattr(controller, "offset_filter", 0.0))
         target = r.target
         moving = callable(target)
         fixed = None if moving else np.asarray(target, dtype=np.float64)
@@ -386,6 +393,9 @@ class Evaluator:
         # the velocity inputs' low-pass filter (tombo.observations), from the start's velocities
         velocity = self.qvel[:, :6].copy() if tau > 0.0 else None
         alpha = self.control_dt / (tau + self.control_dt)
+        # the offset filter's (tombo.observations), from the offset at the first control step
+        slow = None
+        alpha_slow = self.control_dt / (tau_slow + self.control_dt)
 
         step = 0
         for k in range(ncontrol):
@@ -394,8 +404,11 @@ class Evaluator:
             if velocity is not None:
                 velocity += alpha * (self.qvel[:, :6] - velocity)
             now = target(k * self.control_dt) if moving else fixed
+            if tau_slow > 0.0:
+                away = observations.offset(self.qpos, now)
+                slow = away if slow is None else slow + alpha_slow * (away - slow)
             obs = observations.observe(obs_set, self.qpos, self.qvel, self._flap_dofs, now,
-                                       up=up, velocity=velocity, wind=self.wind)
+                                       up=up, velocity=velocity, wind=self.wind, slow=slow)
             commands = np.asarray(controller(obs), dtype=np.float64)
             if commands.shape != (P, 4, self._ncommand):
                 raise ValueError(f"controller returned {commands.shape}, expected "

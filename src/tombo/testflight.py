@@ -49,6 +49,7 @@ class CommandLimits:
         self.controller = controller
         self.observations = getattr(controller, "observations", "seed")
         self.velocity_filter = getattr(controller, "velocity_filter", 0.0)
+        self.offset_filter = getattr(controller, "offset_filter", 0.0)
         self.lo, self.hi = ranges[..., 0], ranges[..., 1]  # (4, 3)
         self.shares: list[np.ndarray] = []  # (P,) per control step
 

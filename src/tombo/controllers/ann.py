@@ -78,6 +78,10 @@ class NetworkSpec:
     velocity_filter: float = 0.0
     """Beyond the seed: time constant [s] of a low-pass filter on the velocity inputs of the
     extended sets (every wing stroke shakes the body); 0: none."""
+    offset_filter: float = 0.0
+    """Beyond the seed: time constant [s] of a low-pass filter on the offset from the point (sets
+    with the way back): three more inputs, the offset and the altitude error so filtered, a
+    leaky integral over it (tombo.observations); 0: none."""
     steer_gain: float = 0.0
     """Beyond the seed: steering towards the point (sets with the way back): the velocity
     inputs read the velocity less steer_gain [1/s] x the way back, capped at steer_speed, so
@@ -135,6 +139,13 @@ class NetworkSpec:
                              f"{self.output_activation!r}")
         if not (np.isfinite(self.velocity_filter) and self.velocity_filter >= 0.0):
             raise ValueError(f"network velocity_filter must be >= 0 s, got {self.velocity_filter}")
+        if not (np.isfinite(self.offset_filter) and self.offset_filter >= 0.0):
+            raise ValueError(f"network offset_filter must be >= 0 s, got {self.offset_filter}")
+        if self.offset_filter > 0.0 and self.observations not in obs_sets.OFFSET_SETS:
+            raise ValueError(f"network offset_filter filters the way to the point, which "
+                             f"observations {self.observations!r} lacks; use one of "
+                             f"{', '.join(repr(x) for x in obs_sets.OFFSET_SETS)}, or "
+                             "offset_filter 0")
         for name in ("steer_gain", "steer_speed"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
@@ -150,8 +161,13 @@ class NetworkSpec:
 
     @property
     def inputs(self) -> int:
-        """Network inputs: the size of the observation set."""
-        return obs_sets.SETS[self.observations]
+        """Network inputs: the size of the observation set (with an offset filter's three)."""
+        return obs_sets.size(self.observations, self.offset_filter > 0.0)
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        """Each input's name (``tombo.observations.names``), in order."""
+        return obs_sets.names(self.observations, self.offset_filter > 0.0)
 
     @property
     def size(self) -> int:
@@ -191,7 +207,11 @@ def transfer(genome: np.ndarray, source: NetworkSpec, target: NetworkSpec) -> np
         if a != b:
             raise ValueError(f"its network {name} is {a}, this config's {b}; set network.{name} "
                              f"to {list(a) if isinstance(a, tuple) else a!r}")
-    old, new = obs_sets.names(source.observations), obs_sets.names(target.observations)
+    a, b = source.offset_filter, target.offset_filter
+    if a > 0.0 and a != b:  # (none to one adds the filtered inputs, at zero weight)
+        raise ValueError(f"its network offset_filter is {a}, this config's {b}; set "
+                         f"network.offset_filter to {a}")
+    old, new = source.input_names, target.input_names
     lacking = [n for n in old if n not in new]
     if lacking:
         raise ValueError(f"it reads {', '.join(lacking)}, which observations "
@@ -257,6 +277,11 @@ class MLP:
         """Time constant [s] of the velocity inputs' filter (``tombo.sim`` applies it)."""
         return self.spec.velocity_filter
 
+    @property
+    def offset_filter(self) -> float:
+        """Time constant [s] of the filtered offset inputs (``tombo.sim`` applies it)."""
+        return self.spec.offset_filter
+
     def trim_offset(self) -> np.ndarray:
         """(K,) what the trim adds before the output activation: where it maps the trim's place
         in each range from (the logit; clipped: 4 (place - 1/2)), zeros without a trim; a trim
@@ -296,7 +321,7 @@ class MLP:
         norm = np.hypot(way[:, 0], way[:, 1])
         scale = np.minimum(gain, cap / np.where(norm > 0.0, norm, 1.0))
         x[:, 11:13] -= scale[:, None] * way
-        if x.shape[1] >= obs_sets.SETS["path"]:
+        if self.spec.observations in obs_sets.PATH_SETS:
             x[:, 11:13] -= x[:, 18:20]
             x[:, 10] -= x[:, 20]
 

@@ -16,7 +16,7 @@ RENDER_SIZE = (480, 480)  # (width, height) of a frame [pixels]
 
 def spaces_of(setup: Setup) -> tuple[spaces.Box, spaces.Box]:
     """The observation and action spaces of one flight."""
-    low, high = observation_bounds(setup.observations)
+    low, high = observation_bounds(setup.observations, setup.offset_filter > 0.0)
     return (spaces.Box(low, high, dtype=np.float64),
             spaces.Box(-1.0, 1.0, (setup.outputs,), dtype=np.float64))
 
@@ -180,7 +180,9 @@ class HoverEnv(FlightEnv):
     | 16, 17 | the target point's offset, heading frame, clipped [m]| [-2, 2]     | 18       |
 
     With ``network.velocity_filter`` > 0 (``overrides``) inputs 10-15 are low-pass filtered as
-    the trained controllers see them.
+    the trained controllers see them; with ``network.offset_filter`` > 0 three inputs follow
+    the set's: the target's offset (forward, left) and the altitude error, low-pass filtered
+    (``tombo.observations``), clipped to [-2, 2].
 
     ## Rewards
     Per control step, the task's terms (``tombo.tasks.hover``) at the state after the step,

@@ -59,12 +59,13 @@ FLYERS: dict[str, Callable[[dict], tuple[mujoco.MjModel, str]]] = {"dragonfly": 
 # observation bounds by input name (tombo.observations): unbounded unless the set clips it
 _UNIT = ("sin_roll", "cos_roll", "sin_pitch", "cos_pitch", "flap_fore_left", "flap_fore_right",
          "flap_hind_left", "flap_hind_right")
-_CLIPPED = ("altitude_error", "target_forward", "target_left")
+_CLIPPED = ("altitude_error", "target_forward", "target_left", *observations.SLOW_NAMES)
 
 
-def observation_bounds(name: str) -> tuple[np.ndarray, np.ndarray]:
-    """Low and high of each input of the observation set ``name``."""
-    names = observations.names(name)
+def observation_bounds(name: str, slow: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Low and high of each input of the observation set ``name`` (``slow``: with an
+    ``offset_filter``'s inputs)."""
+    names = observations.names(name, slow)
     high = np.array([1.0 if n in _UNIT else observations.OFFSET_CLIP if n in _CLIPPED
                      else np.inf for n in names])
     return -high, high
@@ -82,6 +83,7 @@ class Setup:
     observations: str
     outputs: int
     velocity_filter: float
+    offset_filter: float
     control_dt: float
     steps: int  # control steps in an episode (the time limit)
 
@@ -130,7 +132,8 @@ class Setup:
                                   f"({control_dt} s), got {ep['seconds']}")
         net = config["network"]
         return cls(config, cfg.task(config), model, xml, wind, net["observations"],
-                   net["outputs"], net["velocity_filter"], control_dt, steps)
+                   net["outputs"], net["velocity_filter"], net["offset_filter"], control_dt,
+                   steps)
 
     @property
     def action_names(self) -> tuple[str, ...]:
@@ -325,7 +328,7 @@ class Flights:
         over_steps = [*NATURAL.values(), *(["w_velocity"] if self.moving else [])]
         self.scoring = dataclasses.replace(setup.task, **{
             k: 0.0 for k in over_steps if getattr(setup.task, k, 0.0)})
-        self.obs_size = observations.size(setup.observations)
+        self.obs_size = observations.size(setup.observations, setup.offset_filter > 0.0)
         c = setup.config
         self.vary_start = any(v > 0 for v in c["start"].values())
         w = c["wind"]
@@ -338,6 +341,11 @@ class Flights:
         tau = setup.velocity_filter
         self.alpha = setup.control_dt / (tau + setup.control_dt) if tau > 0 else None
         self.velocity = np.zeros((self.num, 6))
+        # the offset filter's (tombo.observations); fresh: from the offset at its first step
+        tau = setup.offset_filter
+        self.alpha_slow = setup.control_dt / (tau + setup.control_dt) if tau > 0 else None
+        self.slow = np.zeros((self.num, 3))
+        self.fresh = np.ones(self.num, dtype=bool)
         self.warnings0 = self.ev.batch.warning[:, :, 1].copy()
         # each flight's thorax positions this episode, where a renderer draws them
         self.track_path = track_path
@@ -402,6 +410,7 @@ class Flights:
         if self.moving is not None:
             self.moving.reset(ids)
         self.velocity[ids] = self.ev.qvel[ids, :6]
+        self.fresh[ids] = True
         self.warnings0[ids] = self.ev.batch.warning[ids, :, 1]
         for i in ids:
             self.path[i] = [self.ev.qpos[i, :3].copy()] if self.track_path else []
@@ -445,10 +454,17 @@ class Flights:
         if self.alpha is not None:
             self.velocity[ids] += self.alpha * (ev.qvel[ids, :6] - self.velocity[ids])
         target = self.targets(ids, self.k[ids]) if self.follows else self.target
+        slow = None
+        if self.alpha_slow is not None:  # as tombo.sim filters it
+            away = observations.offset(ev.qpos[ids], target)
+            fresh = self.fresh[ids, None]
+            slow = np.where(fresh, away, self.slow[ids] + self.alpha_slow * (away -
+                                                                            self.slow[ids]))
+            self.slow[ids], self.fresh[ids] = slow, False
         obs = observations.observe(self.setup.observations, ev.qpos[ids], ev.qvel[ids],
                                    self.flap_dofs, target,
                                    velocity=self.velocity[ids] if self.alpha else None,
-                                   wind=ev.wind[ids])
+                                   wind=ev.wind[ids], slow=slow)
         ok = np.isfinite(obs).all(axis=1)  # a failed flight keeps its last observation
         self.obs[ids[ok]] = obs[ok]
 
