@@ -158,12 +158,23 @@ def main() -> int:
                         help="print the markdown table of these results instead")
     args = parser.parse_args()
     if args.table:
-        print(table(args.table))
+        try:
+            text = table(args.table)
+        except OSError as e:
+            parser.exit(2, f"{parser.prog}: cannot read {e.filename} ({e.strerror})\n")
+        except (ValueError, KeyError, TypeError):
+            parser.exit(2, f"{parser.prog}: --table takes the files that --out wrote; one of "
+                        f"{', '.join(args.table)} is not one\n")
+        print(text)
         return 0
     if not args.pilot:
         parser.error("give a pilot (a run directory or controller file), or --table JSON ...")
-    (ready,) = checked(parser, [args.pilot], args.out)
     only = {s for s in args.only.split(",") if s}
+    known = [name for name, _, _ in tests(1.0)]
+    if only - set(known):
+        parser.error(f"--only: unknown test {', '.join(sorted(only - set(known)))}; the tests: "
+                     f"{', '.join(known)}")
+    (ready,) = checked(parser, [args.pilot], args.out)
     results = {"pilot": args.pilot, "flown_as": ready.how, "seed": SEED, "tests": {}}
     for name, path, wind in tests(0.2 if args.quick else 1.0):
         if only and name not in only:

@@ -88,6 +88,8 @@ def main() -> int:
     for path in args.trims:  # every file read, and the output checked, before the first flight
         try:
             trims[path] = list(json.loads(Path(path).read_text())["speeds"])
+            for trim in trims[path]:  # every record as depart reads it
+                commands(trim), float(trim["speed_m_s"]), float(trim["pitch_deg"])
         except OSError as e:
             parser.exit(2, f"{parser.prog}: cannot read {path} ({e.strerror})\n")
         except (ValueError, KeyError, TypeError):

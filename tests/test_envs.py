@@ -369,6 +369,33 @@ def test_reset_mask_and_seeds_per_flight():
     assert envs.flights.k.tolist() == [4, 0, 4]
 
 
+def test_the_offset_filter_starts_afresh_at_each_flights_reset():
+    """With an offset filter each flight's filtered offset starts at its offset at its first
+    step, at every reset (here of one flight of three, from random starts off the point),
+    and the others' go on filtering."""
+    envs = FlightVectorEnv(3, "station", seconds=0.5, drag="random", threads=1,
+                           observations="airspeed_station",
+                           overrides={"network.offset_filter": 0.5, "start.altitude_jitter": 0.5,
+                                      "start.yaw": 3.0, "start.speed": 0.3,
+                                      "wind.random_speed": [0.0, 0.0], "wind.random_gust": 0.0})
+    assert envs.single_observation_space.shape == (21,)
+
+    def raw(obs):  # the offset (forward, left) and the altitude error, unfiltered
+        return obs[:, [16, 17, 9]]
+
+    obs, _ = envs.reset(seed=2)
+    assert np.abs(raw(obs)).max() > 0.05  # the starts are off the point
+    np.testing.assert_allclose(obs[:, 18:], raw(obs), rtol=0, atol=1e-12)
+    a = np.zeros((3, 12))
+    for _ in range(10):
+        obs, *_ = envs.step(a)
+    assert np.abs(obs[:, 18:] - raw(obs)).max() > 1e-3  # filtered: lagging the offset
+    obs, _ = envs.reset(options={"reset_mask": np.array([False, True, False])})
+    np.testing.assert_allclose(obs[1, 18:], raw(obs)[1], rtol=0, atol=1e-12)
+    for i in (0, 2):
+        assert np.abs(obs[i, 18:] - raw(obs)[i]).max() > 1e-3
+
+
 def test_six_outputs_drive_the_pairs_alike():
     env = gym.make("tombo/Hover-v0", outputs=6).unwrapped
     assert env.action_space.shape == (6,)

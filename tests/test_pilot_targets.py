@@ -194,6 +194,10 @@ def test_the_pilot_benches_refuse_a_bad_pilot_or_output_before_flying(module, tm
              ([good, "--out", str(tmp_path / "no" / "x.json")], "is a file, not a folder")]
     if module is not pt:  # the benches of several pilots check them all before the first flies
         cases.append(([good, missing, "--out", str(out)], "missing.npz: no such controller file"))
+    else:
+        cases += [([good, "--only", "eight,bogus"], "unknown test bogus"),
+                  (["--table", str(tmp_path / "gone.json")], "cannot read"),
+                  (["--table", str(tmp_path / "no")], "is not one")]
     for argv, said in cases:
         monkeypatch.setattr(sys, "argv", [f"{module.__name__}.py", *argv])
         with pytest.raises(SystemExit) as stop:
@@ -209,9 +213,11 @@ def test_trim_departure_refuses_a_bad_trim_file_before_flying(tmp_path, monkeypa
     good = tmp_path / "trims.json"
     good.write_text(json.dumps({"speeds": []}))
     (tmp_path / "bad.json").write_text('{"trims": []}')
+    (tmp_path / "bad2.json").write_text('{"speeds": [1]}')
     (tmp_path / "no").write_text("a file, not a folder")
     for argv, said in [([str(tmp_path / "missing.json")], "cannot read"),
                        ([str(good), str(tmp_path / "bad.json")], "bad.json is not a trim file"),
+                       ([str(good), str(tmp_path / "bad2.json")], "bad2.json is not a trim file"),
                        ([str(good), "--out", str(tmp_path / "no" / "x.json")],
                         "is a file, not a folder")]:
         monkeypatch.setattr(sys, "argv", ["trim_departure.py", *argv])

@@ -80,7 +80,8 @@ comes. The guide that moves the target (``tombo.paths.Guide``) gives it beside t
 velocity, (P, 9).
 
 With an ``offset_filter`` time constant T > 0 (``NetworkSpec``; beyond the seed; sets with the
-way back, ``station`` to ``airspeed_path_ahead``), three inputs follow the set's last:
+way back, ``OFFSET_SETS``: ``station``, ``airspeed_station`` and the four path sets), three
+inputs follow the set's last:
 
 =====  =====================================================================================
 +0, +1 the offset of the point from the thorax (as inputs 16, 17: forward, left in the heading
@@ -94,8 +95,8 @@ A network reads only the present: a flyer that holds the path's velocity a littl
 trails its point by an offset that nothing takes back once the weights that answer the offset
 are small (docs/flight-paths.md measures such drifts on the helix). The filtered offset is the
 leaky integral of the offset over T, divided by T: a weight on it acts on a lasting offset as
-on the present one and on a brief one T / dt times less, an integral action a network of the
-present cannot have.
+on the present one, and on an offset of one control step (T + dt) / dt times less: an integral
+action, which a network of the present cannot have.
 
 With a ``velocity_filter`` time constant tau > 0 (``NetworkSpec``; beyond the seed), inputs
 10-15 read the body's velocities through a first-order low-pass filter of time constant tau,
