@@ -117,6 +117,35 @@ def test_transfer_adds_the_filtered_offsets_unheard_and_keeps_their_time_constan
         transfer(moved, slow, plain)
 
 
+def test_transfer_onto_no_altitude_folds_the_altitude_into_the_biases(ranges):
+    """A hover network onto altitude_scale 0 commands at any altitude what the hover network
+    commands at the altitude it learnt (10 m): the same there, blind to the altitude
+    elsewhere; without that altitude it is refused, and a scale other than 0 still is."""
+    rng = np.random.default_rng(7)
+    trim = (30.0, 0.9, 1.2)
+    hover = NetworkSpec(observations="airspeed", hidden=6, trim=trim)
+    blind = NetworkSpec(observations="airspeed_path", hidden=6, trim=trim, altitude_scale=0.0)
+    genome = rng.normal(size=hover.size)
+    moved = transfer(genome, hover, blind, altitude=10.0)
+    old, new = (MLP.from_genomes(g[None], spec, ranges)
+                for g, spec in ((genome, hover), (moved, blind)))
+    obs = rng.uniform(-1, 1, (5, 21))
+    at10 = obs.copy()
+    at10[:, 4] = 10.0
+    for altitude in (10.0, 16.0, 3.0):
+        obs[:, 4] = altitude
+        np.testing.assert_allclose(new(obs), old(at10[:, :16]), rtol=1e-12, atol=1e-12)
+    obs[:, 4] = 16.0
+    assert not np.allclose(old(obs[:, :16]), old(at10[:, :16]))  # the hover's sees it
+    assert not blind.unpack(moved[None])[0][0][4].any()
+    with pytest.raises(ValueError, match="needs the altitude it learnt"):
+        transfer(genome, hover, blind)
+    with pytest.raises(ValueError, match="network altitude_scale is 0.1, this config's 0.2"):
+        transfer(genome, hover, dataclasses.replace(blind, altitude_scale=0.2), altitude=10.0)
+    with pytest.raises(ValueError, match="altitude_scale must be >= 0"):
+        NetworkSpec(altitude_scale=-0.1)
+
+
 def test_steering_reads_the_path_inputs_of_a_path_set_only(ranges):
     """A station set with the three filtered offsets is as wide as a path set: its steering
     feeds no path velocity forward (the filtered offsets are no velocity)."""

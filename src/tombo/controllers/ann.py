@@ -68,7 +68,10 @@ class NetworkSpec:
     """seed §3.2: 12 (per wing) or 6 (per wing pair); 18: dragonfly commands (model.flyer
     anax)."""
     altitude_scale: float = ALTITUDE_SCALE
-    """[1/m] the altitude error's input scale: the seed's 10 m target altitude becomes 1."""
+    """[1/m] the altitude input's scale: the seed's 10 m target altitude becomes 1; 0 (beyond the
+    seed): the network does not see its altitude, only its error from the target's (sets with
+    it), so that it flies a path at any altitude as at the one it learnt (transfer folds a
+    network's altitude input into its biases at its target's altitude)."""
     observations: str = "seed"
     """seed §3.2: the nine inputs; the other sets (velocities, the way to a point, a path's
     velocity now and ahead) are beyond the seed (tombo.observations)."""
@@ -139,6 +142,8 @@ class NetworkSpec:
                              f"{self.output_activation!r}")
         if not (np.isfinite(self.velocity_filter) and self.velocity_filter >= 0.0):
             raise ValueError(f"network velocity_filter must be >= 0 s, got {self.velocity_filter}")
+        if not (np.isfinite(self.altitude_scale) and self.altitude_scale >= 0.0):
+            raise ValueError(f"network altitude_scale must be >= 0 /m, got {self.altitude_scale}")
         if not (np.isfinite(self.offset_filter) and self.offset_filter >= 0.0):
             raise ValueError(f"network offset_filter must be >= 0 s, got {self.offset_filter}")
         if self.offset_filter > 0.0 and self.observations not in obs_sets.OFFSET_SETS:
@@ -197,13 +202,25 @@ SAME = ("hidden", "outputs", "altitude_scale", "trim", "velocity_filter", "drago
         "hidden_activation", "output_activation")
 
 
-def transfer(genome: np.ndarray, source: NetworkSpec, target: NetworkSpec) -> np.ndarray:
+def transfer(genome: np.ndarray, source: NetworkSpec, target: NetworkSpec,
+             altitude: float | None = None) -> np.ndarray:
     """A genome of ``source`` as a genome of ``target`` that commands the same: each input's
     weights go to the input of the same name (``tombo.observations.names``), the inputs that
     only ``target`` reads get zero weights. ValueError if the two differ in anything else
-    (``SAME``) or ``source`` reads an input that ``target`` lacks."""
+    (``SAME``) or ``source`` reads an input that ``target`` lacks.
+
+    A ``target`` with ``altitude_scale`` 0 does not see its altitude: the altitude input's
+    weights times its value at ``altitude`` [m] (the one ``source`` learnt to hold, its
+    task's target; required then) go into the hidden biases, so that the two command the
+    same at that altitude, and the new network everywhere as the old one there."""
+    fold = source.altitude_scale > 0.0 and target.altitude_scale == 0.0
+    if fold and (altitude is None or not np.isfinite(altitude)):
+        raise ValueError("moving a network onto altitude_scale 0 needs the altitude it learnt "
+                         "to hold")
     for name in SAME:
         a, b = getattr(source, name), getattr(target, name)
+        if name == "altitude_scale" and fold:
+            continue
         if a != b:
             raise ValueError(f"its network {name} is {a}, this config's {b}; set network.{name} "
                              f"to {list(a) if isinstance(a, tuple) else a!r}")
@@ -220,7 +237,11 @@ def transfer(genome: np.ndarray, source: NetworkSpec, target: NetworkSpec) -> np
     w1, b1, w2, b2 = source.unpack(np.asarray(genome, dtype=np.float64)[None])
     moved = np.zeros((target.inputs, target.hidden))
     moved[[new.index(n) for n in old]] = w1[0]
-    return np.concatenate([moved.ravel(), b1[0], w2[0].ravel(), b2[0]])
+    bias = b1[0]
+    if fold:  # input 4, the altitude, held at its value there
+        bias = bias + w1[0, 4] * (source.altitude_scale * altitude)
+        moved[4] = 0.0
+    return np.concatenate([moved.ravel(), bias, w2[0].ravel(), b2[0]])
 
 
 @dataclasses.dataclass
