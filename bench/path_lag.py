@@ -54,26 +54,34 @@ def drift(time: np.ndarray, part: np.ndarray) -> float:
     return 60.0 * float(np.polyfit(time[ok], part[ok], 1)[0])
 
 
-def measure(source) -> dict:
+def measure(source, flights=None) -> dict:
     """Each test's along / cross / vertical mean and sd [m] and the lag [s] for one pilot (a
-    run directory, controller file or prepared ``tombo.pilot.Pilot``)."""
+    run directory, controller file or prepared ``tombo.pilot.Pilot``); ``flights``: (name,
+    path, wind) to fly instead of ``TESTS``. Where the path stands still (a hover) the along
+    and cross parts, the lag and the along drift are None."""
     ready = source if isinstance(source, pilot.Pilot) else pilot.prepare(source)
+    if flights is None:
+        flights = [(name, path, wind) for name, path, wind in tests(1.0) if name in TESTS]
     out = {}
-    for name, path, wind in tests(1.0):
-        if name not in TESTS:
-            continue
+    for name, path, wind in flights:
         report, traj = pilot.fly(ready, path, seed=SEED, wind=wind, frame_dt=0.02)
         keep = (traj.time > SETTLE) & (traj.time <= report["airtime_s"])
         point, velocity = path.at(traj.time[keep])
         parts = track_errors(traj.qpos[keep, :3], point, velocity)
         speed = float(np.median(np.linalg.norm(velocity[:, :2], axis=1)))
+        moves = speed > 0.0
+
+        def figure(x, nd=4):
+            return round(float(x), nd) if np.isfinite(x) else None
+
         out[name] = {"path_rmse_m": round(report["path_rmse_m"], 4),
-                     **{f"{k}_mean_m": round(float(np.nanmean(x)), 4)
+                     **{f"{k}_mean_m": figure(np.nanmean(x)) if moves or k == "vertical" else None
                         for k, x in zip(("along", "cross", "vertical"), parts, strict=True)},
-                     **{f"{k}_sd_m": round(float(np.nanstd(x)), 4)
+                     **{f"{k}_sd_m": figure(np.nanstd(x)) if moves or k == "vertical" else None
                         for k, x in zip(("along", "cross", "vertical"), parts, strict=True)},
-                     "lag_s": round(-float(np.nanmean(parts[0])) / speed, 3),
-                     "along_drift_m_per_min": round(drift(traj.time[keep], parts[0]), 3),
+                     "lag_s": figure(-np.nanmean(parts[0]) / speed, 3) if moves else None,
+                     "along_drift_m_per_min": (round(drift(traj.time[keep], parts[0]), 3)
+                                               if moves else None),
                      "vertical_drift_m_per_min": round(drift(traj.time[keep], parts[2]), 3)}
     return out
 

@@ -225,3 +225,22 @@ def test_trim_departure_refuses_a_bad_trim_file_before_flying(tmp_path, monkeypa
             td.main()
         assert stop.value.code == 2
         assert said in capsys.readouterr().err
+
+
+def test_the_altitude_flights_are_the_tests_paths_level_or_raised():
+    pa = bench_module("path_altitude")
+    got = {name: path for name, path, _ in pa.flights()}
+    assert list(got) == ["helix", "helix_level_10", "helix_level_16", "eight_10", "eight_14",
+                         "hover_10", "hover_14"]
+    test = {name: path for name, path, _ in pt.tests(1.0)}
+    np.testing.assert_array_equal(got["helix"].points, test["helix"].points)
+    np.testing.assert_array_equal(got["eight_10"].points, test["eight"].points)
+    for name, z in (("helix_level_10", 10.0), ("helix_level_16", 16.0)):
+        np.testing.assert_allclose(got[name].points[:, 2], z)  # level, where the helix ends
+        np.testing.assert_allclose(got[name].points[:, :2], test["helix"].points[:, :2])
+    assert test["helix"].points[-1, 2] == pytest.approx(16.0)
+    np.testing.assert_allclose(got["eight_14"].points - test["eight"].points,
+                               np.broadcast_to([0.0, 0.0, 4.0], test["eight"].points.shape))
+    for name, z in (("hover_10", 10.0), ("hover_14", 14.0)):
+        np.testing.assert_array_equal(got[name].points, [[0.0, 0.0, z]] * 2)
+        assert got[name].t[-1] == 60.0
