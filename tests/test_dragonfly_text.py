@@ -137,3 +137,15 @@ def test_the_timing_names_the_trainings_core_count_or_says_it_was_not_recorded()
     r["main"]["trained"] = [dataclasses.replace(k, cores=2) for k in r["main"]["trained"]]
     text = "\n".join(markdown(r, Path("."), {}, 3000.0))
     assert "every thread) on 2 cores." in text and "not recorded" not in text
+
+
+def test_the_section_counts_an_offset_filters_inputs():
+    """A preset with network.offset_filter reads three inputs more (tombo.observations'
+    SLOW_NAMES): the section names and counts them."""
+    r = fixture()
+    plain = "\n".join(markdown(r, Path("."), {}, 3000.0))
+    preset = cfg.load(preset="dragonfly", overrides={"network.observations": "airspeed_station",
+                                                     "network.offset_filter": 2.0})
+    text = "\n".join(markdown({**r, "preset": preset}, Path("."), {}, 3000.0))
+    assert "21 inputs: " in text and "slow_altitude_error" in text  # 18 + 3
+    assert "slow_altitude_error" not in plain

@@ -220,6 +220,7 @@ def markdown(r: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
                   "runs.", ""]
     w, t, n, ep = c["wind"], c["task"], c["network"], c["episode"]
     trim = ", ".join(f"{x:g}" for x in n["dragonfly_trim"])
+    slow = n.get("offset_filter", 0.0) > 0.0  # the filtered offsets' three inputs
     lines += [INTRO.format(
         population=c["population"], generations=c["generations"], episode=ep["seconds"],
         evaluations=ep["evaluations"], wlo=w["random_speed"][0], whi=w["random_speed"][1],
@@ -227,8 +228,8 @@ def markdown(r: dict, out: Path, figs: dict, wall_s: float) -> list[str]:
         turbulence=w["turbulence"], gust=w["random_gust"],
         wind_from=c["curriculum"]["wind_from"], ramp=c["curriculum"]["ramp_generations"],
         observations=n["observations"],
-        inputs=f"{observations.size(n['observations'])} inputs: "
-        + ", ".join(observations.names(n["observations"])),
+        inputs=f"{observations.size(n['observations'], slow)} inputs: "
+        + ", ".join(observations.names(n["observations"], slow)),
         trim=f"({trim}: Hz, rad, rad, rad, rad, rad)",
         tol=t["tolerance"], w_wide=t["w_wide"], wide_tol=t["wide_tolerance"],
         gate=str(t["upright_gate"]).lower(), w_rate=t["w_command_rate"], w_turn=t["w_turn"],
