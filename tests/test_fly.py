@@ -173,10 +173,10 @@ def test_train_preset_pilot_gives_a_pilot_that_tombo_fly_flies(inputs, capsys, t
 
 
 def test_the_shipped_pilot_flies_the_example_paths(capsys, tmp_path):
-    """src/tombo/shipped/pilot.npz (trained by tombo train --preset pilot, its command in
-    shipped/README.md) flies examples/eight.csv and helix.csv as a path pilot: the files load
-    (checksum, config), the paths are the closed forms they claim, and the pilot stays up (the
-    first pilot shipped fell from the eight at this drag seed)."""
+    """src/tombo/shipped/pilot.npz (trained by tombo train --preset pilot and made blind to its
+    altitude, the commands in shipped/README.md) flies examples/eight.csv and helix.csv as a
+    path pilot: the files load (checksum, config), the paths are the closed forms they claim,
+    and the pilot stays up (the first pilot shipped fell from the eight at this drag seed)."""
     from importlib import resources
     from pathlib import Path
 
@@ -193,3 +193,73 @@ def test_the_shipped_pilot_flies_the_example_paths(capsys, tmp_path):
         assert report["flown_as"] == "a path pilot"
         assert report["airtime_s"] == report["duration_s"] == (2.0 if length else 60.0)
         assert report["upside_down_fraction"] == 0.0
+
+
+def _shifted(path: paths.FlightPath, dz: float) -> paths.FlightPath:
+    return paths.FlightPath(path.t, path.points + [0.0, 0.0, dz], path.name)
+
+
+def test_a_blind_pilot_flies_a_path_the_same_at_any_altitude():
+    """pilot.blind (network.altitude_scale = 0, the altitude input folded into the biases): the
+    shipped sighted pilot made blind flies 2 s of the eight raised by 4 m or lowered by 8 m as
+    it flies them at 10 m, moved by as much, to rounding (the physics sees no altitude in still
+    air, the network no longer either); as trained, it sees the altitude and flies another."""
+    from importlib import resources
+
+    from tombo import pilot
+    from tombo.wind import WindConfig
+
+    shipped = resources.files("tombo") / "shipped"
+    sighted = pilot.prepare(shipped / "pilot_sighted.npz")
+    blind = pilot.blind(sighted)
+    assert blind.config["network"]["altitude_scale"] == 0.0 and pilot.blind(blind) is blind
+    assert sighted.config["network"]["altitude_scale"] == 0.1  # not changed in place
+    # the shipped pilot is this one (shipped/README.md: made by scripts/blind_pilot.py)
+    np.testing.assert_array_equal(pilot.prepare(shipped / "pilot.npz").genome, blind.genome)
+    eight = paths.figure_eight(seconds=2.0)
+
+    def flown(ready, dz):
+        _, traj = pilot.fly(ready, _shifted(eight, dz), seed=3, wind=WindConfig())
+        return traj.qpos[:, :3] - [0.0, 0.0, dz]
+
+    at_10 = flown(blind, 0.0)
+    for dz in (4.0, -8.0):
+        np.testing.assert_allclose(flown(blind, dz), at_10, rtol=0.0, atol=1e-9)
+    assert np.abs(flown(sighted, 4.0) - flown(sighted, 0.0)).max() > 0.05
+
+
+def test_blind_pilot_script_writes_a_controller_tombo_fly_flies(capsys, tmp_path, inputs):
+    """scripts/blind_pilot.py: the controller file it writes is the pilot moved onto altitude
+    scale 0 (genome as pilot.blind's, where it came from in its meta), and tombo fly flies it;
+    a controller that is not a path pilot, one already blind, or an output that is not a .npz
+    is refused with exit 2 and nothing written."""
+    import importlib.util
+    from pathlib import Path
+
+    from tombo import pilot
+
+    script = Path(__file__).resolve().parents[1] / "scripts" / "blind_pilot.py"
+    spec = importlib.util.spec_from_file_location("blind_pilot", script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    out = tmp_path / "blind.npz"
+    assert module.main([str(inputs["pilot"]), str(out)]) == 0
+    assert "blind to its altitude (held at 10 m)" in capsys.readouterr().out
+    made = runs.load_controller(out)
+    config = cfg.loads(made["config_toml"])
+    assert config["network"]["altitude_scale"] == 0.0
+    np.testing.assert_array_equal(made["genome"],
+                                  pilot.blind(pilot.prepare(inputs["pilot"])).genome)
+    assert made["meta"]["blind_from"] == str(inputs["pilot"])
+    assert made["meta"]["blind_altitude_m"] == 10.0
+    code, report, err = _fly(capsys, out, "--path", inputs["path"], "-o", tmp_path / "f.npz",
+                             "--duration", "0.2")
+    assert code == 0, err
+    assert report["flown_as"] == "a path pilot"
+    for source, target, why in ((inputs["station"], "a.npz", "not a path set"),
+                                (out, "b.npz", "does not see its altitude already"),
+                                (inputs["pilot"], "c.glb", "a controller file is a .npz")):
+        with pytest.raises(SystemExit) as e:
+            module.main([str(source), str(tmp_path / target)])
+        assert e.value.code == 2 and why in capsys.readouterr().err
+        assert not (tmp_path / target).exists()

@@ -231,7 +231,7 @@ def test_the_altitude_flights_are_the_tests_paths_level_or_raised():
     pa = bench_module("path_altitude")
     got = {name: path for name, path, _ in pa.flights()}
     assert list(got) == ["helix", "helix_level_10", "helix_level_16", "eight_10", "eight_14",
-                         "hover_10", "hover_14"]
+                         "eight_2", "helix_from_2", "hover_10", "hover_14"]
     test = {name: path for name, path, _ in pt.tests(1.0)}
     np.testing.assert_array_equal(got["helix"].points, test["helix"].points)
     np.testing.assert_array_equal(got["eight_10"].points, test["eight"].points)
@@ -239,8 +239,11 @@ def test_the_altitude_flights_are_the_tests_paths_level_or_raised():
         np.testing.assert_allclose(got[name].points[:, 2], z)  # level, where the helix ends
         np.testing.assert_allclose(got[name].points[:, :2], test["helix"].points[:, :2])
     assert test["helix"].points[-1, 2] == pytest.approx(16.0)
-    np.testing.assert_allclose(got["eight_14"].points - test["eight"].points,
-                               np.broadcast_to([0.0, 0.0, 4.0], test["eight"].points.shape))
+    for name, test_name, dz in (("eight_14", "eight", 4.0), ("eight_2", "eight", -8.0),
+                                ("helix_from_2", "helix", -8.0)):
+        np.testing.assert_allclose(got[name].points - test[test_name].points,
+                                   np.broadcast_to([0.0, 0.0, dz], test[test_name].points.shape))
+        np.testing.assert_array_equal(got[name].t, test[test_name].t)
     for name, z in (("hover_10", 10.0), ("hover_14", 14.0)):
         np.testing.assert_array_equal(got[name].points, [[0.0, 0.0, z]] * 2)
         assert got[name].t[-1] == 60.0

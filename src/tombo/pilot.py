@@ -88,6 +88,24 @@ def prepare(source) -> Pilot:
     return Pilot(genome, new, controller, how)
 
 
+def blind(ready: Pilot) -> Pilot:
+    """``ready`` moved, untrained, onto a network that does not see its altitude
+    (``network.altitude_scale = 0``): ``transfer`` folds the altitude input into the hidden
+    biases at its task's target altitude, so that it commands there what it commands now, and
+    at any other altitude what it commands there (docs/flight-paths.md, "The pilots read their
+    altitude"). A pilot already blind is returned as it is."""
+    if ready.config["network"]["altitude_scale"] == 0.0:
+        return ready
+    task = cfg.task(ready.config)
+    altitude = float(task.target[2])
+    config = cfg.loads(cfg.dumps({**ready.config,
+                                  "network": {**ready.config["network"], "altitude_scale": 0.0}}))
+    genome = transfer(ready.genome, cfg.network_spec(ready.config), cfg.network_spec(config),
+                      altitude=altitude)
+    return Pilot(genome, config, ready.controller,
+                 f"{ready.how}, blind to its altitude (held at {altitude:g} m)")
+
+
 def speed_limit(pilot: Pilot) -> tuple[float, str]:
     """The fastest path [m/s] the pilot is flown along, and why: a path pilot's top training
     speed (``task.path_speed``, ``forward_speed``); otherwise its steering's cap."""
