@@ -254,3 +254,15 @@ def test_the_ahead_pilot_config_is_the_still_air_one_with_hover_legs_and_the_pat
     assert ahead["task"]["path_hover"] == 0.1
     assert ahead["network"]["observations"] == "airspeed_path_ahead"
     assert cfg.network_spec(ahead).inputs == 24
+
+
+def test_the_no_altitude_pilot_config_is_the_still_air_one_blind_to_its_altitude():
+    # examples/pilot_no_altitude.toml (docs/flight-paths.md): pilot_still_air.toml with the
+    # network blind to its altitude, nothing else changed
+    blind = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_no_altitude.toml")
+    still = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_still_air.toml")
+    a, b = _flat(blind), _flat(still)
+    assert {k for k in a.keys() | b.keys() if a.get(k) != b.get(k)} == {
+        "network.altitude_scale"}
+    assert blind["network"]["altitude_scale"] == 0.0 and still["network"]["altitude_scale"] == 0.1
+    assert cfg.network_spec(blind).altitude_scale == 0.0

@@ -71,7 +71,8 @@ class NetworkSpec:
     """[1/m] the altitude input's scale: the seed's 10 m target altitude becomes 1; 0 (beyond the
     seed): the network does not see its altitude, only its error from the target's (sets with
     it), so that it flies a path at any altitude as at the one it learnt (transfer folds a
-    network's altitude input into its biases at its target's altitude)."""
+    network's altitude input into its biases at its target's altitude; scripts/blind_pilot.py
+    so makes a trained pilot blind)."""
     observations: str = "seed"
     """seed §3.2: the nine inputs; the other sets (velocities, the way to a point, a path's
     velocity now and ahead) are beyond the seed (tombo.observations)."""
