@@ -8,15 +8,18 @@ read their altitude"). ``tombo.pilot.blind`` moves it onto ``network.altitude_sc
 with the altitude input folded into its hidden biases at the altitude its task held: the new
 controller commands at every altitude what the old one commands at that one. The controller
 file it writes (``runs.save_controller``) holds the new genome and config, the source's
-fitness and generation, and in its meta where it came from; ``tombo fly`` and ``tombo eval``
-fly it as any other. A controller that is not a path pilot, or one already blind, is refused
-(exit 2), as is an output that cannot be written.
+fitness and generation (the blind network was not scored itself), and in its meta where it
+came from; ``tombo fly`` and ``tombo eval``
+fly it as any other. A controller that is not a path pilot, one already blind, or a missing or
+corrupt file is refused (exit 2), as is an output that cannot be written or is the pilot
+itself.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from tombo import config as cfg
 from tombo import pilot, runs
@@ -34,6 +37,9 @@ def main(argv=None) -> int:
             raise cfg.ConfigError(f"{args.out}: a controller file is a .npz; name it so")
         check_writable(args.out)
         ready = pilot.prepare(args.pilot)
+        if Path(args.out).resolve() == Path(ready.controller["path"]).resolve():
+            raise cfg.ConfigError(f"{args.out}: that is the pilot itself; write the blind one "
+                                  "to another file")
         net = cfg.loads(ready.controller["config_toml"])["network"]
         if net["observations"] not in PATH_SETS:
             raise cfg.ConfigError(f"{args.pilot}: its network reads {net['observations']!r}, "
@@ -47,9 +53,12 @@ def main(argv=None) -> int:
     source = ready.controller
     meta = {**source["meta"], "blind_from": str(source["path"]),
             "blind_altitude_m": float(cfg.task(ready.config).target[2])}
-    runs.save_controller(args.out, made.genome, cfg.dumps(made.config),
-                         fitness=source["fitness"], generation=source["generation"],
-                         extra=meta)
+    try:
+        runs.save_controller(args.out, made.genome, cfg.dumps(made.config),
+                             fitness=source["fitness"], generation=source["generation"],
+                             extra=meta)
+    except OSError as e:
+        parser.exit(2, f"{parser.prog}: cannot write {args.out}: {e.strerror or e}\n")
     print(f"{args.out}: {made.how}")
     return 0
 

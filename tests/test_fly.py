@@ -216,6 +216,19 @@ def test_a_blind_pilot_flies_a_path_the_same_at_any_altitude():
     assert sighted.config["network"]["altitude_scale"] == 0.1  # not changed in place
     # the shipped pilot is this one (shipped/README.md: made by scripts/blind_pilot.py)
     np.testing.assert_array_equal(pilot.prepare(shipped / "pilot.npz").genome, blind.genome)
+    # the networks: blind at any altitude commands what the sighted one commands at 10 m
+    from tombo.controllers.ann import MLP
+
+    ranges = np.tile([0.0, 1.0], (4, 6, 1))  # the anax: six commands per wing
+    nets = [MLP.from_genomes(p.genome[None], cfg.network_spec(p.config), ranges)
+            for p in (sighted, blind)]
+    obs = np.random.default_rng(5).normal(0.0, 0.5, (6, nets[0].spec.inputs))
+    obs[:, 4] = 10.0
+    at_10 = nets[0](obs)
+    for z in (2.0, 10.0, 16.0):
+        obs[:, 4] = z
+        np.testing.assert_allclose(nets[1](obs), at_10, rtol=0.0, atol=1e-12)
+    assert np.abs(nets[0](obs) - at_10).max() > 1e-3  # sighted, at 16 m
     eight = paths.figure_eight(seconds=2.0)
 
     def flown(ready, dz):
@@ -256,10 +269,18 @@ def test_blind_pilot_script_writes_a_controller_tombo_fly_flies(capsys, tmp_path
                              "--duration", "0.2")
     assert code == 0, err
     assert report["flown_as"] == "a path pilot"
+    (tmp_path / "corrupt.npz").write_bytes(b"not a zip")
     for source, target, why in ((inputs["station"], "a.npz", "not a path set"),
                                 (out, "b.npz", "does not see its altitude already"),
-                                (inputs["pilot"], "c.glb", "a controller file is a .npz")):
+                                (inputs["pilot"], "c.glb", "a controller file is a .npz"),
+                                (tmp_path / "missing.npz", "d.npz", "missing.npz"),
+                                (tmp_path / "corrupt.npz", "e.npz", "corrupt.npz")):
         with pytest.raises(SystemExit) as e:
             module.main([str(source), str(tmp_path / target)])
-        assert e.value.code == 2 and why in capsys.readouterr().err
+        err = capsys.readouterr().err
+        assert e.value.code == 2 and why in err and len(err.strip().splitlines()) <= 2, err
         assert not (tmp_path / target).exists()
+    before = out.read_bytes()  # the pilot itself as the output: refused, left as it was
+    with pytest.raises(SystemExit) as e:
+        module.main([str(out), str(out)])
+    assert e.value.code == 2 and out.read_bytes() == before
