@@ -5,14 +5,13 @@
 A pilot trained with the seed's altitude input (``network.altitude_scale`` 0.1) learnt its
 paths near 10 m and flies a path at another altitude worse (docs/flight-paths.md, "The pilots
 read their altitude"). ``tombo.pilot.blind`` moves it onto ``network.altitude_scale = 0``,
-with the altitude input folded into its hidden biases at the altitude its task held: the new
-controller commands at every altitude what the old one commands at that one. The controller
-file it writes (``runs.save_controller``) holds the new genome and config, the source's
-fitness and generation (the blind network was not scored itself), and in its meta where it
-came from; ``tombo fly`` and ``tombo eval``
-fly it as any other. A controller that is not a path pilot, one already blind, or a missing or
-corrupt file is refused (exit 2), as is an output that cannot be written or is the pilot
-itself.
+with the altitude input folded into its hidden biases at the altitude its task held (10 m):
+the new controller commands at every altitude what the old one commands at 10 m. The
+controller file it writes (``runs.save_controller``) holds the new genome and config, the
+source's fitness and generation (the blind network was not scored itself), and in its meta
+where it came from; ``tombo fly`` and ``tombo eval`` fly it as any other. A controller that
+is not a path pilot, one already blind, or a missing or corrupt file is refused (exit 2), as
+is an output that cannot be written or is the pilot itself.
 """
 
 from __future__ import annotations
