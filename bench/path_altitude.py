@@ -78,8 +78,9 @@ def main() -> int:
     pilots = []
     for source, ready in zip(args.pilots, checked(parser, args.pilots, args.out), strict=True):
         pilots.append((source, ready))
-        if args.blind and ready.config["network"]["altitude_scale"] > 0.0:
-            pilots.append((f"{source} (blind)", pilot.blind(ready)))
+        made = pilot.blind(ready) if args.blind else ready
+        if made is not ready:  # (blind returns a pilot already blind as it is)
+            pilots.append((f"{source} (blind)", made))
     results = {}
     for source, ready in pilots:
         results[source] = measure(ready, flights())

@@ -102,7 +102,7 @@ def initial_genome(config: dict, spec) -> tuple[np.ndarray, dict]:
     trained = cfg.loads(source["config_toml"])
     try:
         genome = transfer(source["genome"], cfg.network_spec(trained), spec,
-                          altitude=float(getattr(cfg.task(trained), "target", (0, 0, np.nan))[2]))
+                          altitude=float(cfg.task(trained).target[2]))
     except (ValueError, cfg.ConfigError) as e:
         raise cfg.ConfigError(f"init {source['path']} cannot start this network: {e}") from None
     for key in (*COMMAND_RANGE_KEYS, "twist_law"):  # what the same outputs command
