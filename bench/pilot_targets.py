@@ -20,7 +20,10 @@ with held-out seeds (``SEED``, not a training seed's stream):
 
 Each test also reports ``heading_rate``: the mean |net change of heading| over 1 s windows of
 the airborne flight [rad/s] (report section 9's circling figure; the eight turns at ~0.4 rad/s
-on average, a hover at ~0).
+on average, a hover at ~0). The two that hold a point (``hover``, ``station_wind``) report
+``speed_m_s`` too: the RMS of the ground speed over the airborne frames after the first
+``SETTLE`` s, each a mean over ``SPEED_WINDOW`` (``window_speed``): a hover at rest has ~0, one
+that flies tight circles round its point the speed it circles at (``bench/hover_drift.py``).
 
 ``--quick`` shortens every flight to a fifth (a smoke run, not the targets). Prints one JSON
 object; the speed limit of ``tombo fly`` is lifted (``max_speed`` is not checked here).
@@ -47,6 +50,8 @@ from tombo.wind import Gust, WindConfig
 from tombo_experiments.dragonfly import heading_rate
 
 SEED = 20_001  # the held-out test seed (random drag points, turbulence)
+SETTLE = 5.0  # [s] the start (from rest at the point) left out of ``speed_m_s``
+SPEED_WINDOW = 0.25  # [s] the path task's velocity window: several beats, the wobble averaged
 UNSEEN = np.radians(180.0)  # a wind direction outside the pilot preset's -135..135 degrees
 
 
@@ -75,6 +80,7 @@ LABELS = {"eight": "figure of eight 8 x 4 m, 1 m/s, {s} s", "helix": "climbing h
           "eight_wind": "the eight in a 2 m/s wind (unseen direction), its turbulence, {s} s",
           "station_wind": "station keeping {s} s, 3 m/s wind, its turbulence, 3 m/s gust",
           "hover": "still-air hover {s} s"}  # {s}: the tests' durations, as flown (--quick)
+HOLDS = ("station_wind", "hover")  # the tests that hold a point: their speed_m_s
 
 
 def met(name: str, r: dict) -> bool | None:
@@ -120,7 +126,25 @@ def table(files: list[str]) -> str:
         for r in results) + " | |")
     lines.append("| heading rate in the hover [rad/s] | | " + " | ".join(
         f"{r['hover']['heading_rate']:.1f}" if "hover" in r else "" for r in results) + " | |")
+    if any("speed_m_s" in r.get("hover", {}) for r in results):  # (files before it: none)
+        lines.append("| ground speed in the hover, RMS [m/s] (at rest: 0) | | " + " | ".join(
+            f"{r['hover']['speed_m_s']:.2f}" if "speed_m_s" in r.get("hover", {}) else ""
+            for r in results) + " | |")
     return "\n".join(lines)
+
+
+def window_speed(time: np.ndarray, xy: np.ndarray, window: float = SPEED_WINDOW) -> float:
+    """The RMS of the horizontal speed [m/s] of positions ``xy`` (N, 2) at the uniform ``time``
+    (N,), each speed the mean over ``window`` (in whole frames); 0 for too short a record."""
+    time, xy = np.asarray(time, dtype=np.float64), np.asarray(xy, dtype=np.float64)
+    if len(time) < 2:
+        return 0.0
+    dt = float(np.median(np.diff(time)))
+    k = max(1, int(round(window / dt)))
+    if len(xy) <= k:
+        return 0.0
+    chords = ((xy[k:] - xy[:-k]) ** 2).sum(axis=1)
+    return float(np.sqrt(np.mean(chords)) / (k * dt))
 
 
 def checked(parser: argparse.ArgumentParser, sources, out) -> list[pilot.Pilot]:
@@ -188,6 +212,10 @@ def main() -> int:
                                                                      report["airtime_s"]), 2),
                                   "duration_s": report["duration_s"],
                                   "wall_s": round(time.perf_counter() - began, 1)}
+        if name in HOLDS:
+            frames = (traj.time > SETTLE) & (traj.time <= report["airtime_s"])
+            results["tests"][name]["speed_m_s"] = round(
+                window_speed(traj.time[frames], traj.qpos[frames, :2]), 3)
         print(name, results["tests"][name], file=sys.stderr, flush=True)
     text = json.dumps(results, indent=2)
     print(text)

@@ -1,5 +1,6 @@
 """The bench scripts of issue 20: pilot_targets.py's verdicts (its thresholds, applied to hand-made
-results), path_lag.py's and pilot_speed.py's geometry, trim_departure.py's records."""
+results), path_lag.py's, pilot_speed.py's and hover_drift.py's geometry, trim_departure.py's
+records."""
 
 import importlib.util
 import json
@@ -64,6 +65,11 @@ def test_the_table_counts_the_seeds_that_meet_each_target(tmp_path):
     assert eight.count(", met") == 2 and eight.count(", missed") == 1
     assert eight.endswith("| 2 of 3 |")
     assert "| heading rate in the hover [rad/s] | | 2.0 | 2.0 | 2.0 | |" in text
+    assert "ground speed in the hover" not in text  # (files written before it was measured)
+    files[1] = tmp_path / "speed.json"
+    files[1].write_text(json.dumps({"tests": {"hover": result(speed_m_s=0.617)}}))
+    assert ("| ground speed in the hover, RMS [m/s] (at rest: 0) | |  | 0.62 |  | |"
+            in pt.table([str(f) for f in files]))
     assert eight.startswith("| figure of eight 8 x 4 m, 1 m/s, 60 s |")
     assert "| still-air hover 60 s |" in text  # the durations flown, not the full tests'
     short = tmp_path / "quick.json"
@@ -180,7 +186,68 @@ def test_the_speed_window_ends_where_the_flight_loses_its_height():
     assert held == pytest.approx(1.99) and len(steps) == 0
 
 
-@pytest.mark.parametrize("module", [pt, pl, ps], ids=["pilot_targets", "path_lag", "pilot_speed"])
+def test_the_window_speed_is_the_rms_ground_speed_over_several_beats():
+    t = np.arange(0.0, 10.0, 0.02)
+    still = np.tile([1.0, -2.0], (len(t), 1))
+    assert pt.window_speed(t, still) == 0.0
+    steady = np.stack([0.3 * t, -0.4 * t], axis=1)  # 0.5 m/s in a straight line
+    assert pt.window_speed(t, steady) == pytest.approx(0.5, rel=1e-9)
+    # a 2 mm wobble at a 20 Hz beat moves it by at most 2 x 2 mm / the window (its speed
+    # itself swings by 0.25 m/s)
+    wobble = steady + 0.002 * np.stack([np.sin(2 * np.pi * 20 * t), 0 * t], axis=1)
+    assert pt.window_speed(t, wobble) == pytest.approx(0.5, abs=2 * 0.002 / 0.24)
+    assert pt.window_speed(t[:1], still[:1]) == 0.0
+
+
+hd = bench_module("hover_drift")
+
+
+def test_a_hover_that_flies_a_circle_as_it_turns_is_told_from_one_that_spins_on_the_spot():
+    t = np.arange(0.0, 295.0, 0.02)  # the bench's 50 Hz frames over the test's window
+    w, r = 2.5, 0.25  # [rad/s], [m]: turning counterclockwise, 0.25 m to its right
+    yaw = 0.3 + w * t
+    right = np.stack([np.sin(yaw), -np.cos(yaw)], axis=1)  # the body's -y axis on the ground
+    c = hd.split(t, r * right, yaw)
+    # it flies forward at w r round the point: a circle of radius r, carried with the body
+    assert c["spin_rad_s"] == pytest.approx(w, rel=1e-12)
+    assert c["turn_rate_rad_s"] == pytest.approx(w, rel=1e-9)
+    assert c["forward_speed_m_s"] == pytest.approx(w * r, rel=1e-3)
+    assert c["left_speed_m_s"] == pytest.approx(0.0, abs=1e-3)
+    dt = float(np.median(np.diff(t)))
+    span = round(pt.SPEED_WINDOW / dt) * dt  # the window in whole frames, as the bench
+    chord = 2 * r * np.sin(w * span / 2) / span  # w r, 1.6 % short
+    assert c["speed_m_s"] == pytest.approx(chord, rel=1e-9)
+    assert c["circle_radius_m"] == pytest.approx(chord / w, rel=1e-9)
+    assert c["heading_frame_mean_m"] == pytest.approx(r, rel=1e-9)
+    assert c["rms_m"] == pytest.approx(r, rel=1e-9)
+    assert c["circle_rad_s"] == pytest.approx(w, abs=2 * np.pi / 295.0)  # one line's width
+    assert c["spin_share"] > 0.99 and c["mean_m"] < 1e-3
+    assert c["fast_rms_m"] == pytest.approx(r, rel=1e-3) and c["slow_rms_m"] < 0.01
+    # the same spin on the spot, 0.25 m off the point on the ground: a standing offset
+    s = hd.split(t, np.tile([0.15, -0.2], (len(t), 1)), yaw)
+    assert s["mean_m"] == pytest.approx(r, rel=1e-12) and s["rms_m"] == pytest.approx(r)
+    assert s["speed_m_s"] == pytest.approx(0.0, abs=1e-12)
+    assert s["circle_radius_m"] == pytest.approx(0.0, abs=1e-12)
+    assert s["heading_frame_mean_m"] < 2e-3  # averages out over the turns
+    # turning one way for 10 s and back for 10 s: no net spin, turning all the time
+    back = 2.5 * (10.0 - np.abs(t % 20.0 - 10.0))
+    b = hd.split(t, r * np.stack([-np.sin(back), np.cos(back)], 1), back)
+    assert abs(b["spin_rad_s"]) < 0.05 and b["turn_rate_rad_s"] == pytest.approx(w, rel=0.02)
+    assert b["circle_radius_m"] == pytest.approx(chord / w, rel=0.02)  # forwards, then back
+    assert abs(b["forward_speed_m_s"]) < 0.05
+    assert s["slow_rms_m"] < 1e-9 and s["fast_rms_m"] < 1e-9
+    # a slow wander (five whole periods of 59 s) and a wobble at 1 Hz
+    held = np.zeros_like(t)
+    slow = hd.split(t, np.stack([0.3 * np.sin(2 * np.pi * t / 59.0), 0 * t], 1), held)
+    assert slow["slow_rms_m"] == pytest.approx(0.3 / np.sqrt(2), rel=1e-3)
+    assert slow["fast_rms_m"] < 1e-3 and slow["circle_radius_m"] is None
+    fast = hd.split(t, np.stack([0 * t, 0.1 * np.sin(2 * np.pi * t)], 1), yaw)
+    assert fast["fast_rms_m"] == pytest.approx(0.1 / np.sqrt(2), rel=1e-3)
+    assert fast["spin_share"] < 1e-3  # 1 Hz is not the spin's 0.4 Hz
+
+
+@pytest.mark.parametrize("module", [pt, pl, ps, hd],
+                         ids=["pilot_targets", "path_lag", "pilot_speed", "hover_drift"])
 def test_the_pilot_benches_refuse_a_bad_pilot_or_output_before_flying(module, tmp_path,
                                                                        monkeypatch, capsys):
     good = str(Path(__file__).parent.parent / "src" / "tombo" / "shipped" / "pilot.npz")
