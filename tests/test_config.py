@@ -266,3 +266,22 @@ def test_the_no_altitude_pilot_config_is_the_still_air_one_blind_to_its_altitude
         "network.altitude_scale"}
     assert blind["network"]["altitude_scale"] == 0.0 and still["network"]["altitude_scale"] == 0.1
     assert cfg.network_spec(blind).altitude_scale == 0.0
+
+
+def test_the_refine_pilot_config_is_the_blind_one_with_hover_legs_and_the_spin_cost():
+    # examples/pilot_refine.toml (docs/flight-paths.md): pilot_no_altitude.toml with the path
+    # ahead, a quarter of the legs hovering and the spin cost, nothing else changed; it starts
+    # from the shipped blind pilot as that pilot itself (the same inputs, both blind)
+    import numpy as np
+
+    from tombo.train import initial_genome
+
+    refine = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_refine.toml")
+    blind = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_no_altitude.toml")
+    a, b = _flat(refine), _flat(blind)
+    assert {k: a.get(k) for k in a.keys() | b.keys() if a.get(k) != b.get(k)} == {
+        "network.observations": "airspeed_path_ahead", "task.path_hover": 0.25,
+        "task.w_spin": 50.0}  # (spin_scale 1 rad/s, written there, is the default)
+    shipped = ROOT / "src" / "tombo" / "shipped" / "pilot_blind.npz"
+    genome, source = initial_genome({**refine, "init": str(shipped)}, cfg.network_spec(refine))
+    assert np.array_equal(genome, source["genome"])

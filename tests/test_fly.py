@@ -173,10 +173,11 @@ def test_train_preset_pilot_gives_a_pilot_that_tombo_fly_flies(inputs, capsys, t
 
 
 def test_the_shipped_pilot_flies_the_example_paths(capsys, tmp_path):
-    """src/tombo/shipped/pilot.npz (trained by tombo train --preset pilot and made blind to its
-    altitude, the commands in shipped/README.md) flies examples/eight.csv and helix.csv as a
-    path pilot: the files load (checksum, config), the paths are the closed forms they claim,
-    and the pilot stays up (the first pilot shipped fell from the eight at this drag seed)."""
+    """src/tombo/shipped/pilot.npz (trained by tombo train --preset pilot from
+    shipped/pilot_blind.npz, the commands in shipped/README.md) flies examples/eight.csv and
+    helix.csv as a path pilot: the files load (checksum, config), the paths are the closed
+    forms they claim, and the pilot stays up (the first pilot shipped fell from the eight at
+    this drag seed)."""
     from importlib import resources
     from pathlib import Path
 
@@ -214,8 +215,9 @@ def test_a_blind_pilot_flies_a_path_the_same_at_any_altitude():
     blind = pilot.blind(sighted)
     assert blind.config["network"]["altitude_scale"] == 0.0 and pilot.blind(blind) is blind
     assert sighted.config["network"]["altitude_scale"] == 0.1  # not changed in place
-    # the shipped pilot is this one (shipped/README.md: made by scripts/blind_pilot.py)
-    np.testing.assert_array_equal(pilot.prepare(shipped / "pilot.npz").genome, blind.genome)
+    # the shipped blind pilot is this one (shipped/README.md: made by scripts/blind_pilot.py)
+    np.testing.assert_array_equal(pilot.prepare(shipped / "pilot_blind.npz").genome,
+                                  blind.genome)
     # the networks: blind at any altitude commands what the sighted one commands at 10 m
     from tombo.controllers.ann import MLP
 
