@@ -183,6 +183,12 @@ def test_the_shipped_pilot_flies_the_example_paths(capsys, tmp_path):
 
     pilot = resources.files("tombo") / "shipped" / "pilot.npz"
     examples = Path(__file__).resolve().parents[1] / "examples"
+    # trained with examples/pilot_refine.toml (shipped/README.md)
+    trained = cfg.loads(runs.load_controller(pilot)["config_toml"])
+    refine = cfg.load(preset="pilot", path=examples / "pilot_refine.toml")
+    for section, key in (("task", "path_hover"), ("task", "w_spin"), ("network", "observations"),
+                         ("network", "altitude_scale"), ("task", "path_speed")):
+        assert trained[section][key] == refine[section][key]
     for name, made in (("eight.csv", paths.figure_eight()), ("helix.csv", paths.helix())):
         shipped = paths.load(examples / name)
         np.testing.assert_allclose(shipped.points, made.points, atol=1e-6)  # 6 decimals

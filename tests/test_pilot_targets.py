@@ -202,6 +202,20 @@ def test_the_window_speed_is_the_rms_ground_speed_over_several_beats():
 hd = bench_module("hover_drift")
 
 
+def test_the_heading_is_the_body_x_axis_on_the_ground_unwrapped():
+    yaw = np.linspace(0.0, 7.0, 50)  # more than a turn: unwrapped
+    half = yaw / 2
+    level = np.stack([np.cos(half), 0 * half, 0 * half, np.sin(half)], axis=1)  # w, x, y, z
+    np.testing.assert_allclose(hd.heading(level), yaw, atol=1e-12)
+    # pitched 0.4 rad nose down after the turn: the heading is the same
+    pitch = np.array([np.cos(0.2), 0.0, np.sin(0.2), 0.0])
+    import mujoco
+    tilted = np.empty_like(level)
+    for i, q in enumerate(level):
+        mujoco.mju_mulQuat(tilted[i], q, pitch)
+    np.testing.assert_allclose(hd.heading(tilted), yaw, atol=1e-12)
+
+
 def test_a_hover_that_flies_a_circle_as_it_turns_is_told_from_one_that_spins_on_the_spot():
     t = np.arange(0.0, 295.0, 0.02)  # the bench's 50 Hz frames over the test's window
     w, r = 2.5, 0.25  # [rad/s], [m]: turning counterclockwise, 0.25 m to its right
@@ -229,13 +243,21 @@ def test_a_hover_that_flies_a_circle_as_it_turns_is_told_from_one_that_spins_on_
     assert s["speed_m_s"] == pytest.approx(0.0, abs=1e-12)
     assert s["circle_radius_m"] == pytest.approx(0.0, abs=1e-12)
     assert s["heading_frame_mean_m"] < 2e-3  # averages out over the turns
+    assert s["slow_rms_m"] < 1e-9 and s["fast_rms_m"] < 1e-9
+    # turning clockwise, 0.25 m behind its point: a clockwise circle carried round with it
+    back = -r * np.stack([np.cos(-yaw), np.sin(-yaw)], axis=1)
+    cw = hd.split(t, back, -yaw)
+    assert cw["spin_rad_s"] == pytest.approx(-w) and cw["circle_rad_s"] < 0
+    assert cw["spin_share"] > 0.99 and cw["heading_frame_mean_m"] == pytest.approx(r)
+    # the same clockwise circle while the body turns counterclockwise: not the spin's
+    against = hd.split(t, back, yaw)
+    assert against["spin_share"] < 1e-3 and against["heading_frame_mean_m"] < 2e-3
     # turning one way for 10 s and back for 10 s: no net spin, turning all the time
     back = 2.5 * (10.0 - np.abs(t % 20.0 - 10.0))
     b = hd.split(t, r * np.stack([-np.sin(back), np.cos(back)], 1), back)
     assert abs(b["spin_rad_s"]) < 0.05 and b["turn_rate_rad_s"] == pytest.approx(w, rel=0.02)
     assert b["circle_radius_m"] == pytest.approx(chord / w, rel=0.02)  # forwards, then back
     assert abs(b["forward_speed_m_s"]) < 0.05
-    assert s["slow_rms_m"] < 1e-9 and s["fast_rms_m"] < 1e-9
     # a slow wander (five whole periods of 59 s) and a wobble at 1 Hz
     held = np.zeros_like(t)
     slow = hd.split(t, np.stack([0.3 * np.sin(2 * np.pi * t / 59.0), 0 * t], 1), held)
