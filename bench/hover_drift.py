@@ -13,7 +13,8 @@ airborne frames after the first ``SETTLE`` seconds (``split``):
   ``SLOW`` Hz (a split of the offset's spectrum: the two squared add up to the variance);
 - ``spin_rad_s``: the heading's net rate over the window (positive: counterclockwise seen from
   above, as the offset's circles are signed), and ``turn_rate_rad_s`` the mean of its
-  magnitude over ``TURN_WINDOW`` windows (``bench/pilot_targets.py``'s ``heading_rate``): a
+  magnitude over ``TURN_WINDOW`` windows (``tombo_experiments.dragonfly.turn_rate``, as
+  ``bench/pilot_targets.py``'s ``heading_rate``): a
   flyer that turns one way and then the other has a small spin and a large turn rate;
 - ``circle_rad_s``: the signed angular frequency of the offset's strongest spectral line;
 - ``spin_share``: the share of the offset's variance within ``BAND`` (a fraction) of the spin's
@@ -47,18 +48,12 @@ sys.path.insert(0, str(Path(__file__).parent))
 from pilot_targets import SEED, SETTLE, checked, tests, window_speed  # noqa: E402
 from tombo import pilot  # noqa: E402
 from tombo.io import write_text  # noqa: E402
+from tombo_experiments.dragonfly import headings, turn_rate  # noqa: E402
 
 SLOW = 0.1  # [Hz] slower than this: a wander; faster: a circle or a wobble
 BAND = 0.25  # the spin's band: within this fraction of its rate
 TURN_WINDOW = 1.0  # [s]
 FRAME_DT = 0.02  # [s] the frames measured (50 Hz: well above the circles, below the beat)
-
-
-def heading(body_quat: np.ndarray) -> np.ndarray:
-    """The body's heading (its x axis on the ground) [rad], unwrapped, from (N, 4) w-x-y-z
-    quaternions, as ``tombo_experiments.dragonfly.heading_rate`` reads it."""
-    w, x, y, z = np.asarray(body_quat, dtype=np.float64).T
-    return np.unwrap(np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
 
 
 def split(time: np.ndarray, offset: np.ndarray, yaw: np.ndarray) -> dict:
@@ -75,9 +70,8 @@ def split(time: np.ndarray, offset: np.ndarray, yaw: np.ndarray) -> dict:
     power = np.abs(spectrum) ** 2 / len(z) ** 2  # sums to the variance about the mean
     slow = np.abs(omega) < 2 * np.pi * SLOW
     spin = float((yaw[-1] - yaw[0]) / (time[-1] - time[0]))
-    step = max(1, int(round(TURN_WINDOW / dt)))
-    turn_rate = float(np.mean(np.abs(np.diff(yaw[::step]))) / (step * dt)) \
-        if len(yaw) > step else 0.0
+    turning = turn_rate(time, yaw, TURN_WINDOW)
+    turning = 0.0 if np.isnan(turning) else turning
     near = (np.abs(omega - spin) <= BAND * abs(spin)) & (np.sign(omega) == np.sign(spin))
     variance = float(power.sum())
     turn = np.exp(-1j * yaw)  # world to heading frame
@@ -89,14 +83,14 @@ def split(time: np.ndarray, offset: np.ndarray, yaw: np.ndarray) -> dict:
             "slow_rms_m": float(np.sqrt(power[slow].sum())),
             "fast_rms_m": float(np.sqrt(power[~slow].sum())),
             "spin_rad_s": spin,
-            "turn_rate_rad_s": turn_rate,
+            "turn_rate_rad_s": turning,
             "circle_rad_s": float(omega[np.argmax(power)]),
             "spin_share": float(power[near].sum() / variance) if variance > 0 else 0.0,
             "heading_frame_mean_m": float(abs(frame.mean())),
             "forward_speed_m_s": float(velocity.real),
             "left_speed_m_s": float(velocity.imag),
             "speed_m_s": speed,
-            "circle_radius_m": speed / turn_rate if turn_rate > 0 else None}
+            "circle_radius_m": speed / turning if turning > 0 else None}
 
 
 def measure(source) -> dict:
@@ -108,7 +102,7 @@ def measure(source) -> dict:
     keep = (traj.time > SETTLE) & (traj.time <= report["airtime_s"])
     point, _ = path.at(traj.time[keep])
     parts = split(traj.time[keep], traj.qpos[keep, :2] - point[:, :2],
-                  heading(traj.body_quat[keep, 0]))
+                  headings(traj.body_quat[keep, 0]))
     return {"airtime_s": round(report["airtime_s"], 2),
             "test_horizontal_rmse_m": round(report["horizontal_rmse_m"], 4),
             **{k: None if v is None else round(v, 4) for k, v in parts.items()}}

@@ -203,17 +203,18 @@ hd = bench_module("hover_drift")
 
 
 def test_the_heading_is_the_body_x_axis_on_the_ground_unwrapped():
+    # (tombo_experiments.dragonfly.headings, which the benches' heading rates read)
     yaw = np.linspace(0.0, 7.0, 50)  # more than a turn: unwrapped
     half = yaw / 2
     level = np.stack([np.cos(half), 0 * half, 0 * half, np.sin(half)], axis=1)  # w, x, y, z
-    np.testing.assert_allclose(hd.heading(level), yaw, atol=1e-12)
+    np.testing.assert_allclose(hd.headings(level), yaw, atol=1e-12)
     # pitched 0.4 rad nose down after the turn: the heading is the same
     pitch = np.array([np.cos(0.2), 0.0, np.sin(0.2), 0.0])
     import mujoco
     tilted = np.empty_like(level)
     for i, q in enumerate(level):
         mujoco.mju_mulQuat(tilted[i], q, pitch)
-    np.testing.assert_allclose(hd.heading(tilted), yaw, atol=1e-12)
+    np.testing.assert_allclose(hd.headings(tilted), yaw, atol=1e-12)
 
 
 def test_a_hover_that_flies_a_circle_as_it_turns_is_told_from_one_that_spins_on_the_spot():

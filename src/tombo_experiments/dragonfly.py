@@ -133,19 +133,28 @@ class Flight:
     heading_rate: float = float("nan")
 
 
+def headings(body_quat: np.ndarray) -> np.ndarray:
+    """The body's heading [rad], its x axis on the ground, unwrapped, from (N, 4) w-x-y-z
+    quaternions."""
+    w, x, y, z = np.asarray(body_quat, dtype=np.float64).T
+    return np.unwrap(np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
+
+
+def turn_rate(time: np.ndarray, heading: np.ndarray, window: float = 1.0) -> float:
+    """Mean |heading change| per ``window`` s over whole windows [rad/s] of an unwrapped
+    ``heading`` (N,) at the uniform ``time`` (N,); NaN for less than a window."""
+    step = int(round(window / np.median(np.diff(time))))
+    if step < 1 or len(heading) <= step:
+        return float("nan")
+    return float(np.mean(np.abs(np.diff(heading[::step]))) / window)
+
+
 def heading_rate(trajectory: str | Trajectory, airtime: float, window: float = 1.0) -> float:
-    """Mean |heading change| per ``window`` s of the airborne frames, over whole windows
-    [rad/s] (the heading: the body's x axis on the ground, unwrapped); ``trajectory`` a
+    """``turn_rate`` of the airborne frames (the heading: ``headings``); ``trajectory`` a
     Trajectory or the file of one."""
     traj = trajectory if isinstance(trajectory, Trajectory) else Trajectory.load(trajectory)
     keep = traj.time <= airtime + 1e-9
-    w, x, y, z = traj.body_quat[keep, 0].T
-    heading = np.unwrap(np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
-    step = int(round(window / np.median(np.diff(traj.time))))
-    if step < 1 or len(heading) <= step:
-        return float("nan")
-    ends = heading[::step]
-    return float(np.mean(np.abs(np.diff(ends))) / window)
+    return turn_rate(traj.time, headings(traj.body_quat[keep, 0]), window)
 
 
 @dataclasses.dataclass

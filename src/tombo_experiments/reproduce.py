@@ -78,9 +78,7 @@ QUICK = Budget(6, {"g80": 2, "g120": 4, "e10": 2, "e20": 1},
 def yaw_rate(traj: Trajectory, airtime: float) -> float:
     """Mean absolute rate of change of the heading (the body x axis in the horizontal plane)
     while airborne [rad/s]."""
-    q = traj.body_quat[:, 0]
-    w, x, y, z = q.T
-    heading = np.unwrap(np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
+    heading = dragonfly.headings(traj.body_quat[:, 0])
     keep = traj.time <= airtime + 1e-9
     if keep.sum() < 2:
         return 0.0
