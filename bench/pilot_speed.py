@@ -1,6 +1,7 @@
 """How fast a pilot flies when asked, and what it commands on the way (issue 20).
 
     .venv/bin/python bench/pilot_speed.py runs/pilot-seed0 [more pilots ...] [--out FILE.json]
+        [--speeds 0,1,3] [--moving]
 
 Flies each pilot on straight level paths of 20 s in still air (``bench/pilot_targets.py``'s
 held-out seed, random drag), asked for each speed of ``SPEEDS``, and measures it while it holds
@@ -17,7 +18,9 @@ training speed (``tombo.pilot.speed_limit``, what ``tombo fly`` allows) is print
 Beside ``bench/forward_trim.py``'s open-loop trims (the stroke and pitch a steady flight at
 each airspeed needs, the body held), it says whether a pilot that falls short of a speed is
 held at a command's limit, or flies a stroke unlike the trims'. Prints one line per pilot and
-speed; ``--out`` writes JSON.
+speed; ``--out`` writes JSON. ``--speeds`` asks other speeds than ``SPEEDS``; ``--moving``
+starts each flight at its path's speed, level along it (``tombo.pilot.start_state``), instead
+of at rest: whether a pilot holds a speed it is already flying, apart from reaching it.
 """
 
 from __future__ import annotations
@@ -69,10 +72,12 @@ def held_window(time: np.ndarray, airtime: float, off: np.ndarray) -> tuple[floa
     return held, np.flatnonzero((time > max(SETTLE, held - WINDOW)) & (time <= held))
 
 
-def fly_straight(ready: pilot.Pilot, speed: float) -> dict:
-    """One straight level path at ``speed``: the figures of the module docstring."""
+def fly_straight(ready: pilot.Pilot, speed: float, moving: bool = False) -> dict:
+    """One straight level path at ``speed``: the figures of the module docstring (``moving``:
+    the flight starts at the path's speed along it instead of at rest)."""
     path = paths.straight((0.0, 0.0, ALTITUDE), speed, 0.0, SECONDS)
-    flown = pilot.flight(ready, path, seed=SEED, wind=WindConfig(), threads=1, frame_dt=0.02)
+    flown = pilot.flight(ready, path, seed=SEED, wind=WindConfig(), threads=1, frame_dt=0.02,
+                         moving=moving)
     result, model = flown.result, flown.model
     ranges = wings.command_ranges(model)
     t = result.time
@@ -106,14 +111,26 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("pilots", nargs="+", help="run directories or controller files")
     parser.add_argument("--out", default=None, help="write the figures as JSON here")
+    parser.add_argument("--speeds", default=None,
+                        help=f"comma-separated speeds [m/s] (default {SPEEDS})")
+    parser.add_argument("--moving", action="store_true",
+                        help="start each flight at its path's speed (level, along it) "
+                             "instead of at rest")
     args = parser.parse_args()
+    try:
+        speeds = SPEEDS if args.speeds is None else tuple(
+            float(s) for s in args.speeds.split(","))
+    except ValueError:
+        parser.error(f"--speeds must be numbers separated by commas, got {args.speeds!r}")
+    if any(not (np.isfinite(s) and s >= 0.0) for s in speeds):
+        parser.error(f"--speeds must be >= 0, got {args.speeds!r}")
     out = {"seed": SEED, "seconds": SECONDS, "window_s": WINDOW, "settle_s": SETTLE,
-           "lost_m": LOST_M, "pilots": {}}
+           "lost_m": LOST_M, "start": "moving" if args.moving else "at rest", "pilots": {}}
     for source, ready in zip(args.pilots, checked(parser, args.pilots, args.out), strict=True):
         top = pilot.speed_limit(ready)[0]
         rows = []
-        for speed in SPEEDS:
-            r = fly_straight(ready, speed)
+        for speed in speeds:
+            r = fly_straight(ready, speed, args.moving)
             rows.append(r)
             c, lim = r["commands"], r["at_limit"]
             head = (f"{source} (trained to {top:g} m/s) asked {speed:g} m/s: up "

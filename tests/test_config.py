@@ -285,3 +285,25 @@ def test_the_refine_pilot_config_is_the_blind_one_with_hover_legs_and_the_spin_c
     shipped = ROOT / "src" / "tombo" / "shipped" / "pilot_blind.npz"
     genome, source = initial_genome({**refine, "init": str(shipped)}, cfg.network_spec(refine))
     assert np.array_equal(genome, source["genome"])
+
+
+def test_the_fast_pilot_config_is_the_refine_one_with_fast_paths_and_the_fast_trim():
+    # examples/pilot_fast.toml (docs/flight-paths.md): pilot_refine.toml with legs up to 3 m/s
+    # and bench/forward_trim.py's level 3 m/s trim scheduled by the forward airspeed, nothing
+    # else changed; it starts from the shipped pilot (the same genome: the schedule adds no
+    # weight, and at rest the two command the same)
+    import numpy as np
+
+    from tombo.train import initial_genome
+
+    fast = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_fast.toml")
+    refine = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_refine.toml")
+    a, b = _flat(fast), _flat(refine)
+    assert {k for k in a.keys() | b.keys() if a.get(k) != b.get(k)} == {
+        "task.path_speed", "network.fast_trim", "network.fast_hind_trim"}  # fast_speed: 3
+    assert tuple(fast["task"]["path_speed"]) == (0.5, 3.0)
+    spec = cfg.network_spec(fast)
+    assert spec.fast_speed == 3.0 and spec.fast_trim[0] == pytest.approx(27.0756)
+    shipped = ROOT / "src" / "tombo" / "shipped" / "pilot.npz"
+    genome, source = initial_genome({**fast, "init": str(shipped)}, spec)
+    assert np.array_equal(genome, source["genome"])

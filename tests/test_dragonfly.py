@@ -190,6 +190,60 @@ def test_a_zero_network_sends_the_dragonfly_trim(anax):
         NetworkSpec(outputs=18, dragonfly_trim=(1.0, 2.0))
 
 
+def test_a_hind_trim_sets_the_hind_wings_apart(anax):
+    """network.hind_trim: a zero network sends the fore wings dragonfly_trim's four stroke
+    commands and the hind wings hind_trim's (a trim of bench/forward_trim.py, whose pairs
+    differ); the frequency and the hind lead stay dragonfly_trim's."""
+    trim = (27.0, 0.74, 0.47, 0.65, 1.34, 2.86)
+    hind = (0.81, 0.17, 0.61, 1.29)
+    spec = NetworkSpec(outputs=18, observations="airspeed", hidden=4, dragonfly_trim=trim,
+                       hind_trim=hind)
+    c = MLP.from_genomes(np.zeros((1, spec.size)), spec, wings.command_ranges(anax))(
+        np.zeros((1, 16)))[0]
+    np.testing.assert_allclose(c[:2, 1:5], np.broadcast_to(trim[1:5], (2, 4)), rtol=1e-12)
+    np.testing.assert_allclose(c[2:, 1:5], np.broadcast_to(hind, (2, 4)), rtol=1e-12)
+    np.testing.assert_allclose(c[:, 0], 27.0, rtol=1e-12)
+    np.testing.assert_allclose(c[2:, 5], 2.86, rtol=1e-12)
+    with pytest.raises(ValueError, match="set network.dragonfly_trim too"):
+        NetworkSpec(outputs=18, hind_trim=hind)
+    with pytest.raises(ValueError, match="4 finite"):
+        NetworkSpec(outputs=18, dragonfly_trim=trim, hind_trim=(1.0, 2.0))
+    with pytest.raises(cfg.ConfigError, match="hind_trim"):
+        cfg.load(preset="pilot", overrides={"network.hind_trim": [1, 2]})
+
+
+def test_the_fast_trim_is_scheduled_by_the_forward_airspeed(anax):
+    """network.fast_trim: a zero network sends dragonfly_trim's stroke at forward airspeed 0
+    and below, fast_trim's (its hind wings fast_hind_trim's) at fast_speed and above, and in
+    between each command on the straight line between the two at forward / fast_speed."""
+    slow = (20.0, 0.85, 0.0, 1.047, 0.14, 2.9)
+    fast, fast_hind = (27.0, 0.74, 0.47, 0.65, 1.34, 2.86), (0.81, 0.17, 0.61, 1.29)
+    spec = NetworkSpec(outputs=18, observations="airspeed_path", hidden=4, dragonfly_trim=slow,
+                       fast_trim=fast, fast_hind_trim=fast_hind, fast_speed=2.5)
+    net = MLP.from_genomes(np.zeros((5, spec.size)), spec, wings.command_ranges(anax))
+    obs = np.zeros((5, 21))
+    obs[:, 11] = [-1.0, 0.0, 1.0, 2.5, 4.0]  # the forward airspeed
+    obs[:, 12] = 3.0  # sideways: no part of the schedule
+    c = net(obs)
+    low = np.array([[*slow[:5], 0.0]] * 2 + [[*slow[:5], slow[5]]] * 2)
+    high = np.array([[*fast[:5], 0.0]] * 2 + [[fast[0], *fast_hind, fast[5]]] * 2)
+    for row, s in enumerate([0.0, 0.0, 0.4, 1.0, 1.0]):
+        np.testing.assert_allclose(c[row], low + s * (high - low), rtol=1e-12, atol=1e-12)
+    # without fast_trim: dragonfly_trim's at every speed, as before
+    plain = MLP.from_genomes(np.zeros((5, spec.size)), dataclasses.replace(
+        spec, fast_trim=(0.0,) * 6, fast_hind_trim=(0.0,) * 4), wings.command_ranges(anax))
+    np.testing.assert_allclose(plain(obs), np.broadcast_to(low, (5, 4, 6)), rtol=1e-12)
+    with pytest.raises(ValueError, match="set network.dragonfly_trim too"):
+        NetworkSpec(outputs=18, observations="airspeed", fast_trim=fast)
+    with pytest.raises(ValueError, match="set network.fast_trim too"):
+        NetworkSpec(outputs=18, dragonfly_trim=slow, fast_hind_trim=fast_hind)
+    with pytest.raises(ValueError, match="velocities"):
+        NetworkSpec(outputs=18, observations="seed", dragonfly_trim=slow, fast_trim=fast)
+    with pytest.raises(ValueError, match="fast_speed"):
+        NetworkSpec(outputs=18, observations="airspeed", dragonfly_trim=slow, fast_trim=fast,
+                    fast_speed=0.0)
+
+
 def test_the_simulation_records_the_commands_sent_and_the_rate_of_turn(anax):
     """The commands as fractions of their ranges, as clipped; the rate of turn about world up
     against the one of the recorded attitude (every physics step: 2 dq/dt q*, over the
@@ -264,3 +318,29 @@ def test_the_wing_kinematics_of_synthetic_strokes_are_read_back():
     assert k["hind_lead_right_deg"] == pytest.approx(60.0, abs=0.2)
     assert k["attack_down_deg"]["fore_left"] == pytest.approx(50.0, abs=1e-9)
     assert k["attack_up_deg"]["hind_left"] == pytest.approx(10.0, abs=1e-9)
+
+
+def test_transfer_may_add_a_fast_trim_and_then_commands_the_same_at_rest(anax):
+    """A network without a fast trim onto one with: the same commands at forward airspeed 0
+    and below, others beyond; a network with one refuses another or none."""
+    from tombo.controllers.ann import transfer
+
+    rng = np.random.default_rng(11)
+    trim, fast = (20.0, 0.85, 0.0, 1.047, 0.14, 2.9), (27.0, 0.74, 0.47, 0.65, 1.34, 2.86)
+    plain = NetworkSpec(outputs=18, observations="airspeed_path", hidden=5, dragonfly_trim=trim)
+    scheduled = dataclasses.replace(plain, fast_trim=fast)
+    genome = 0.3 * rng.normal(size=plain.size)
+    moved = transfer(genome, plain, scheduled)
+    np.testing.assert_array_equal(moved, genome)
+    ranges = wings.command_ranges(anax)
+    obs = rng.uniform(-1, 1, (6, 21))
+    obs[:3, 11] = [-2.0, -0.5, 0.0]
+    obs[3:, 11] = [0.5, 1.5, 3.0]
+    a = MLP.from_genomes(moved[None].repeat(6, 0), scheduled, ranges)(obs)
+    b = MLP.from_genomes(genome[None].repeat(6, 0), plain, ranges)(obs)
+    np.testing.assert_allclose(a[:3], b[:3], rtol=1e-12, atol=1e-12)
+    assert (np.abs(a[3:] - b[3:]).max(axis=(1, 2)) > 1e-3).all()
+    with pytest.raises(ValueError, match="network fast_trim is"):
+        transfer(moved, scheduled, plain)
+    with pytest.raises(ValueError, match="network fast_speed is 3.0, this config's 2.0"):
+        transfer(moved, scheduled, dataclasses.replace(scheduled, fast_speed=2.0))

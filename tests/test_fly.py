@@ -292,3 +292,19 @@ def test_blind_pilot_script_writes_a_controller_tombo_fly_flies(capsys, tmp_path
     with pytest.raises(SystemExit) as e:
         module.main([str(out), str(out)])
     assert e.value.code == 2 and out.read_bytes() == before
+
+
+def test_a_moving_start_has_the_paths_velocity_and_the_same_pose():
+    """pilot.start_state(moving=True): the path's first point, level, along its heading, as at
+    rest, with the path's velocity at its start (bench/pilot_speed.py --moving)."""
+    from tombo import pilot
+    from tombo.model import ModelConfig, build_model
+
+    model = build_model(ModelConfig(flyer="anax"))
+    path = paths.straight((1.0, 2.0, 10.0), 3.0, np.radians(30.0), 5.0, climb=0.2)
+    rest_q, rest_v = pilot.start_state(model, path)
+    q, v = pilot.start_state(model, path, moving=True)
+    np.testing.assert_array_equal(q, rest_q)
+    assert not rest_v.any() and not v[0, 3:].any()
+    np.testing.assert_allclose(v[0, :3], [3.0 * np.cos(np.radians(30.0)),
+                                          3.0 * np.sin(np.radians(30.0)), 0.2], atol=1e-9)

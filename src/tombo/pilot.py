@@ -117,9 +117,12 @@ def speed_limit(pilot: Pilot) -> tuple[float, str]:
     return cap, " (the speed its steering commands at most, network.steer_speed)"
 
 
-def start_state(model: mujoco.MjModel, path: paths.FlightPath) -> tuple[np.ndarray, np.ndarray]:
+def start_state(model: mujoco.MjModel, path: paths.FlightPath,
+                moving: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """qpos (1, nq), qvel (1, nv): the start keyframe moved to the path's first point, turned
-    to the path's heading about world z (level as the keyframe), at rest."""
+    to the path's heading about world z (level as the keyframe), at rest; ``moving``: with the
+    path's velocity at its start instead (a flight already at the path's speed, for probes:
+    ``tombo fly`` starts at rest)."""
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "start")
     qpos = (model.key_qpos[key] if key >= 0 else model.qpos0).copy()
     yaw = path.heading()
@@ -128,7 +131,10 @@ def start_state(model: mujoco.MjModel, path: paths.FlightPath) -> tuple[np.ndarr
     mujoco.mju_mulQuat(quat, turn, qpos[3:7])
     qpos[0:3] = path.start
     qpos[3:7] = quat
-    return qpos[None], np.zeros((1, model.nv))
+    qvel = np.zeros((1, model.nv))
+    if moving:
+        qvel[0, :3] = path.at(0.0)[1][0]
+    return qpos[None], qvel
 
 
 @dataclasses.dataclass(frozen=True)
@@ -145,8 +151,10 @@ class Flight:
 
 def flight(pilot: Pilot, path: paths.FlightPath, *, duration: float | None = None,
            drag: str = "random", seed: int = 0, wind=None, threads: int | None = None,
-           record: bool = True, frame_dt: float = 0.004, progress=None) -> Flight:
-    """Fly ``pilot`` along ``path`` (``fly``'s arguments): the flight, before its report."""
+           record: bool = True, frame_dt: float = 0.004, progress=None,
+           moving: bool = False) -> Flight:
+    """Fly ``pilot`` along ``path`` (``fly``'s arguments): the flight, before its report;
+    ``moving``: from the path's start velocity instead of rest (``start_state``)."""
     config = {**pilot.config, "air": {**pilot.config["air"], "mode": drag}}
     seconds = path.duration if duration is None else float(duration)
     model, xml = build_model_and_xml(cfg.model_config(config))
@@ -157,8 +165,9 @@ def flight(pilot: Pilot, path: paths.FlightPath, *, duration: float | None = Non
     evaluator = sim.Evaluator(model, 1, threads=threads, control_dt=control_dt, model_xml=xml)
     wind = cfg.wind_config(config) if wind is None else wind
     guide = paths.Guide.sample([path], evaluator.control_dt, seconds)
-    result = evaluator.run(counted, seconds, seed=seed, wind=wind, start=start_state(model, path),
-                           target=guide, record=[0] if record else [], frame_dt=frame_dt,
+    result = evaluator.run(counted, seconds, seed=seed, wind=wind,
+                           start=start_state(model, path, moving), target=guide,
+                           record=[0] if record else [], frame_dt=frame_dt,
                            stop_on_touch=True, progress=progress)
     return Flight(result, counted, model, seconds, wind)
 

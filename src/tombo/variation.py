@@ -60,6 +60,9 @@ class Start:
     """[m/s] initial velocity, uniform in a ball of this radius."""
     rate: float = 0.0
     """[rad/s] initial body rates, each uniform in +- this."""
+    forward: float = 0.0
+    """[m/s] initial velocity along the start's heading, level (beyond the seed: a flight that
+    starts at a trim's airspeed, bench/forward_trim.py), added to ``speed``'s random one."""
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
@@ -191,6 +194,9 @@ def draw_starts(model: mujoco.MjModel, rng: np.random.Generator, n: int,
     direction /= np.linalg.norm(direction, axis=1, keepdims=True)
     qvel[:, 0:3] = direction * (start["speed"] * np.cbrt(rng.uniform(0.0, 1.0, (n, 1))))
     qvel[:, 3:6] = rng.uniform(-1.0, 1.0, (n, 3)) * start["rate"]
+    # along the heading (no draw: every other part of the start as without it)
+    qvel[:, 0] += start["forward"] * np.cos(yaw)
+    qvel[:, 1] += start["forward"] * np.sin(yaw)
     return qpos, qvel
 
 

@@ -96,6 +96,21 @@ class NetworkSpec:
     """Beyond the seed: the dragonfly commands (frequency Hz, amplitude rad, offset rad, attack
     on the down- and upstroke rad, the hind wings' phase lead rad) a zero 18-output network
     sends (issue 18's dragonfly preset); all 0: none, the middle of each range."""
+    hind_trim: tuple[float, float, float, float] = (0.0,) * 4
+    """Beyond the seed: the hind wings' amplitude, offset and attacks on the down- and upstroke
+    [rad] a zero 18-output network sends instead of dragonfly_trim's (the trims of
+    bench/forward_trim.py set the fore and hind pairs apart); all 0: dragonfly_trim's."""
+    fast_trim: tuple[float, float, float, float, float, float] = (0.0,) * 6
+    """Beyond the seed: a trim stroke for fast flight (as dragonfly_trim, its hind wings'
+    four from fast_hind_trim where set): a zero network then sends each command at the place
+    between dragonfly_trim's (forward airspeed 0 and below) and fast_trim's (fast_speed and
+    above) that its forward airspeed gives, linearly (a trim scheduled by airspeed; input 11 as
+    filtered: the ground speed in the sets without airspeed); all 0: none, dragonfly_trim's at
+    every speed."""
+    fast_hind_trim: tuple[float, float, float, float] = (0.0,) * 4
+    """Beyond the seed: the hind wings' four of fast_trim (as hind_trim); all 0: fast_trim's."""
+    fast_speed: float = 3.0
+    """[m/s] the forward airspeed at and above which a zero network sends fast_trim's stroke."""
 
     hidden_activation: str = "tanh"
     """The seed names no activation: "tanh" (in [-1, 1], zero at zero); "logistic": the
@@ -118,6 +133,34 @@ class NetworkSpec:
             raise ValueError("network dragonfly_trim must be 6 finite numbers (frequency Hz, "
                              "amplitude, offset, attack down, attack up, phase lead rad), got "
                              f"{self.dragonfly_trim}")
+        object.__setattr__(self, "hind_trim", tuple(float(x) for x in self.hind_trim))
+        if len(self.hind_trim) != 4 or not all(np.isfinite(self.hind_trim)):
+            raise ValueError("network hind_trim must be 4 finite numbers (the hind wings' "
+                             f"amplitude, offset, attack down, attack up rad), got "
+                             f"{self.hind_trim}")
+        if any(self.hind_trim) and not any(self.dragonfly_trim):
+            raise ValueError("network hind_trim sets the hind wings apart from dragonfly_trim's "
+                             "stroke; set network.dragonfly_trim too")
+        for name, size in (("fast_trim", 6), ("fast_hind_trim", 4)):
+            value = tuple(float(x) for x in getattr(self, name))
+            object.__setattr__(self, name, value)
+            if len(value) != size or not all(np.isfinite(value)):
+                raise ValueError(f"network {name} must be {size} finite numbers (as "
+                                 f"{'dragonfly_trim' if size == 6 else 'hind_trim'}), got "
+                                 f"{value}")
+        if any(self.fast_hind_trim) and not any(self.fast_trim):
+            raise ValueError("network fast_hind_trim sets the hind wings apart from fast_trim's "
+                             "stroke; set network.fast_trim too")
+        if any(self.fast_trim):
+            if not any(self.dragonfly_trim):
+                raise ValueError("network fast_trim is the fast end of a schedule that starts "
+                                 "at dragonfly_trim; set network.dragonfly_trim too")
+            if self.observations == "seed":
+                raise ValueError("network fast_trim is scheduled by the forward airspeed, which "
+                                 "the seed's observations lack; use an observation set with "
+                                 "velocities (airspeed, airspeed_path, ...)")
+            if not (np.isfinite(self.fast_speed) and self.fast_speed > 0.0):
+                raise ValueError(f"network fast_speed must be > 0 m/s, got {self.fast_speed}")
         if any(self.dragonfly_trim) and self.outputs != DRAGONFLY_OUTPUTS:
             raise ValueError("network dragonfly_trim sets the dragonfly commands of 18 outputs; "
                              f"with {self.outputs} outputs leave it all 0 (or use trim)")
@@ -200,7 +243,9 @@ STEERABLE = ("airspeed_station", "station", *obs_sets.PATH_SETS)
 # what must match for a genome to mean the same network under another spec (transfer; the
 # steering may differ: a hover network steered to a point is the point of it)
 SAME = ("hidden", "outputs", "altitude_scale", "trim", "velocity_filter", "dragonfly_trim",
-        "hidden_activation", "output_activation")
+        "hind_trim", "fast_trim", "fast_hind_trim", "fast_speed", "hidden_activation",
+        "output_activation")
+FAST = ("fast_trim", "fast_hind_trim", "fast_speed")  # a schedule transfer may add (transfer)
 
 
 def transfer(genome: np.ndarray, source: NetworkSpec, target: NetworkSpec,
@@ -213,14 +258,22 @@ def transfer(genome: np.ndarray, source: NetworkSpec, target: NetworkSpec,
     A ``target`` with ``altitude_scale`` 0 does not see its altitude: the altitude input's
     weights times its value at ``altitude`` [m] (the one ``source`` learnt to hold, its
     task's target; required then) go into the hidden biases, so that the two command the
-    same at that altitude, and the new network everywhere as the old one there."""
+    same at that altitude, and the new network everywhere as the old one there.
+
+    A ``target`` may add a fast trim (``fast_trim``, scheduled by the forward airspeed) to a
+    ``source`` without one: the two then command the same at forward airspeed 0 and below,
+    and beyond it the schedule moves the new one's stroke towards fast_trim's (a start for a
+    training that flies faster, not the same controller)."""
     fold = source.altitude_scale > 0.0 and target.altitude_scale == 0.0
     if fold and (altitude is None or not np.isfinite(altitude)):
         raise ValueError("moving a network onto altitude_scale 0 needs the altitude it learnt "
                          "to hold")
+    adds_fast = not any(source.fast_trim)
     for name in SAME:
         a, b = getattr(source, name), getattr(target, name)
         if name == "altitude_scale" and fold:
+            continue
+        if name in FAST and adds_fast:
             continue
         if a != b:
             raise ValueError(f"its network {name} is {a}, this config's {b}; set network.{name} "
@@ -326,12 +379,29 @@ class MLP:
 
     def dragonfly_trim_offset(self) -> np.ndarray:
         """(18,) ``inverse`` of the dragonfly trim's place in each output's range (output 0 the
-        frequency, 1-16 each wing's amplitude, offset, attacks, 17 the hind wings' lead; a trim
-        at or beyond a range's end is taken 1 % inside it)."""
+        frequency, 1-16 each wing's amplitude, offset, attacks, 17 the hind wings' lead; the
+        hind wings' four from ``hind_trim`` where it is set; a trim at or beyond a range's end
+        is taken 1 % inside it)."""
+        return self.inverse(self.trim_places(self.spec.dragonfly_trim, self.spec.hind_trim))
+
+    def trim_places(self, trim, hind) -> np.ndarray:
+        """(18,) a dragonfly trim stroke's place in each output's range (``hind``: its hind
+        wings' four, all 0 for ``trim``'s), each within 1 % and 99 %."""
         lo, hi = self.ranges[0, :, 0], self.ranges[0, :, 1]  # (6,): every wing's are the same
-        frac = np.clip((np.array(self.spec.dragonfly_trim) - lo) / (hi - lo), 0.01, 0.99)
-        frac = np.concatenate([frac[:1], np.tile(frac[1:5], 4), frac[5:]])
-        return self.inverse(frac)
+        frac = np.clip((np.array(trim) - lo) / (hi - lo), 0.01, 0.99)
+        back = frac[1:5]
+        if any(hind):
+            back = np.clip((np.array(hind) - lo[1:5]) / (hi[1:5] - lo[1:5]), 0.01, 0.99)
+        return np.concatenate([frac[:1], frac[1:5], frac[1:5], back, back, frac[5:]])
+
+    def scheduled_trim_offset(self, forward: np.ndarray) -> np.ndarray:
+        """(P, 18) what the trim adds at each forward airspeed ``forward`` (P,) [m/s]: the
+        place s = clip(forward / fast_speed, 0, 1) of the way from dragonfly_trim's stroke to
+        fast_trim's, each command linear in s (``NetworkSpec.fast_trim``)."""
+        slow = self.trim_places(self.spec.dragonfly_trim, self.spec.hind_trim)
+        fast = self.trim_places(self.spec.fast_trim, self.spec.fast_hind_trim)
+        s = np.clip(np.asarray(forward, dtype=np.float64) / self.spec.fast_speed, 0.0, 1.0)
+        return self.inverse(slow + s[:, None] * (fast - slow))
 
     def steer(self, x: np.ndarray) -> None:
         """In place: the horizontal velocity inputs (11, 12) less the commanded velocity
@@ -349,6 +419,7 @@ class MLP:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         x = np.array(obs, dtype=np.float64)
+        forward = x[:, 11].copy() if any(self.spec.fast_trim) else None  # (before steering)
         x[:, 4] *= self.spec.altitude_scale
         if self.spec.steer_gain > 0.0:
             self.steer(x)
@@ -356,7 +427,9 @@ class MLP:
         h = np.tanh(a) if self.spec.hidden_activation == "tanh" else 0.5 + 0.5 * np.tanh(0.5 * a)
         # the logistic sigmoid, written through tanh so that no exp overflows
         z = np.matmul(h[:, None, :], self.w2)[:, 0] + self.b2
-        if any(self.spec.trim) or any(self.spec.dragonfly_trim):
+        if forward is not None:
+            z = z + self.scheduled_trim_offset(forward)
+        elif any(self.spec.trim) or any(self.spec.dragonfly_trim):
             z = z + self.trim_offset()
         if self.spec.output_activation == "clipped":
             y = np.clip(0.5 + 0.25 * z, 0.0, 1.0)
