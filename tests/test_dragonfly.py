@@ -229,6 +229,12 @@ def test_the_fast_trim_is_scheduled_by_the_forward_airspeed(anax):
     high = np.array([[*fast[:5], 0.0]] * 2 + [[fast[0], *fast_hind, fast[5]]] * 2)
     for row, s in enumerate([0.0, 0.0, 0.4, 1.0, 1.0]):
         np.testing.assert_allclose(c[row], low + s * (high - low), rtol=1e-12, atol=1e-12)
+    # the schedule reads the forward airspeed as sensed, before any steering moves it
+    steered = MLP.from_genomes(np.zeros((5, spec.size)), dataclasses.replace(
+        spec, steer_gain=2.0, steer_speed=1.0), wings.command_ranges(anax))
+    moved = obs.copy()
+    moved[:, 16:18] = [3.0, 0.0]  # the way to the point ahead: steering lowers input 11
+    np.testing.assert_allclose(steered(moved), c, rtol=1e-12, atol=1e-12)
     # without fast_trim: dragonfly_trim's at every speed, as before
     plain = MLP.from_genomes(np.zeros((5, spec.size)), dataclasses.replace(
         spec, fast_trim=(0.0,) * 6, fast_hind_trim=(0.0,) * 4), wings.command_ranges(anax))
@@ -242,6 +248,8 @@ def test_the_fast_trim_is_scheduled_by_the_forward_airspeed(anax):
     with pytest.raises(ValueError, match="fast_speed"):
         NetworkSpec(outputs=18, observations="airspeed", dragonfly_trim=slow, fast_trim=fast,
                     fast_speed=0.0)
+    with pytest.raises(cfg.ConfigError, match="fast_speed must be > 0"):  # unused, still checked
+        cfg.load(preset="pilot", overrides={"network.fast_speed": -1.0})
 
 
 def test_the_simulation_records_the_commands_sent_and_the_rate_of_turn(anax):

@@ -284,7 +284,10 @@ def test_the_pilot_benches_refuse_a_bad_pilot_or_output_before_flying(module, tm
              ([good, "--out", str(tmp_path / "no" / "x.json")], "is a file, not a folder")]
     if module is not pt:  # the benches of several pilots check them all before the first flies
         cases.append(([good, missing, "--out", str(out)], "missing.npz: no such controller file"))
-    else:
+    if module is ps:
+        cases += [([good, "--speeds", "1,fast"], "--speeds must be numbers"),
+                  ([good, "--speeds", "1,-2"], "--speeds must be >= 0")]
+    if module is pt:
         cases += [([good, "--only", "eight,bogus"], "unknown test bogus"),
                   (["--table", str(tmp_path / "gone.json")], "cannot read"),
                   (["--table", str(tmp_path / "no")], "is not one")]
@@ -295,6 +298,39 @@ def test_the_pilot_benches_refuse_a_bad_pilot_or_output_before_flying(module, tm
         assert stop.value.code == 2
         assert said in capsys.readouterr().err
     assert flown == [] and not out.exists()
+
+
+def test_pilot_speed_flies_the_speeds_asked_from_rest_or_moving(monkeypatch, capsys):
+    """--speeds: the paths' speeds, in order; --moving: every flight starts at its path's speed
+    (tombo.pilot.flight's moving), without it at rest."""
+    good = str(Path(__file__).parent.parent / "src" / "tombo" / "shipped" / "pilot.npz")
+    asked = []
+
+    def fly(ready, speed, moving=False):
+        asked.append((speed, moving))
+        return {"asked_m_s": speed, "airtime_s": 0.0, "held_s": 0.0, "along_m_s": None,
+                "commands": {}, "at_limit": {}}
+
+    real = ps.fly_straight
+    monkeypatch.setattr(ps, "fly_straight", fly)
+    for extra, moving in (([], False), (["--moving"], True)):
+        asked.clear()
+        monkeypatch.setattr(sys, "argv", ["pilot_speed.py", good, "--speeds", "2.5,0,1", *extra])
+        assert ps.main() == 0
+        assert asked == [(2.5, moving), (0.0, moving), (1.0, moving)]
+    capsys.readouterr()
+
+    class Flown(Exception):
+        pass
+
+    def flight(*args, **kwargs):
+        raise Flown(kwargs["moving"])
+
+    monkeypatch.setattr(ps.pilot, "flight", flight)
+    for moving in (True, False):
+        with pytest.raises(Flown) as flown:
+            real(ps.pilot.prepare(good), 1.0, moving)
+        assert flown.value.args == (moving,)
 
 
 def test_trim_departure_refuses_a_bad_trim_file_before_flying(tmp_path, monkeypatch, capsys):

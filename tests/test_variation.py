@@ -55,22 +55,22 @@ def test_starts_stay_in_their_ranges(model):
 
 def test_a_forward_start_moves_level_along_its_heading(model):
     """start.forward adds that speed along each start's heading (the body's x axis on the
-    ground), level, and draws nothing: the rest of the start is the same as without it."""
-    start = {"altitude_jitter": 1.0, "tilt": 0.0, "yaw": 3.14159, "speed": 0.0, "rate": 1.0,
+    ground), level, to the random start velocity, and draws nothing: the rest of the start is
+    the same as without it."""
+    start = {"altitude_jitter": 1.0, "tilt": 0.0, "yaw": 3.14159, "speed": 0.4, "rate": 1.0,
              "forward": 3.0}
     qpos, qvel = variation.draw_starts(model, np.random.default_rng(4), 500, start)
     q = qpos[:, 3:7]  # yaw only: the body's x axis is (cos, sin) of twice the half angle
     heading = np.arctan2(2 * (q[:, 0] * q[:, 3] + q[:, 1] * q[:, 2]),
                          1 - 2 * (q[:, 2] ** 2 + q[:, 3] ** 2))
-    np.testing.assert_allclose(qvel[:, 0], 3.0 * np.cos(heading), atol=1e-12)
-    np.testing.assert_allclose(qvel[:, 1], 3.0 * np.sin(heading), atol=1e-12)
-    assert not qvel[:, 2].any()
     assert np.ptp(heading) > 6.0  # headings all round
     plain, plain_v = variation.draw_starts(model, np.random.default_rng(4), 500,
                                            {**start, "forward": 0.0})
     np.testing.assert_array_equal(plain, qpos)
     np.testing.assert_array_equal(plain_v[:, 2:], qvel[:, 2:])
-    assert not plain_v[:, :2].any()
+    assert np.abs(plain_v[:, :2]).max() > 0.1  # the random start velocity, kept beside it
+    np.testing.assert_allclose(qvel[:, 0], plain_v[:, 0] + 3.0 * np.cos(heading), atol=1e-12)
+    np.testing.assert_allclose(qvel[:, 1], plain_v[:, 1] + 3.0 * np.sin(heading), atol=1e-12)
 
 
 def test_aggregates():

@@ -151,6 +151,8 @@ class NetworkSpec:
         if any(self.fast_hind_trim) and not any(self.fast_trim):
             raise ValueError("network fast_hind_trim sets the hind wings apart from fast_trim's "
                              "stroke; set network.fast_trim too")
+        if not (np.isfinite(self.fast_speed) and self.fast_speed > 0.0):
+            raise ValueError(f"network fast_speed must be > 0 m/s, got {self.fast_speed}")
         if any(self.fast_trim):
             if not any(self.dragonfly_trim):
                 raise ValueError("network fast_trim is the fast end of a schedule that starts "
@@ -159,8 +161,6 @@ class NetworkSpec:
                 raise ValueError("network fast_trim is scheduled by the forward airspeed, which "
                                  "the seed's observations lack; use an observation set with "
                                  "velocities (airspeed, airspeed_path, ...)")
-            if not (np.isfinite(self.fast_speed) and self.fast_speed > 0.0):
-                raise ValueError(f"network fast_speed must be > 0 m/s, got {self.fast_speed}")
         if any(self.dragonfly_trim) and self.outputs != DRAGONFLY_OUTPUTS:
             raise ValueError("network dragonfly_trim sets the dragonfly commands of 18 outputs; "
                              f"with {self.outputs} outputs leave it all 0 (or use trim)")
