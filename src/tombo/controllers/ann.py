@@ -133,24 +133,18 @@ class NetworkSpec:
             raise ValueError("network dragonfly_trim must be 6 finite numbers (frequency Hz, "
                              "amplitude, offset, attack down, attack up, phase lead rad), got "
                              f"{self.dragonfly_trim}")
-        object.__setattr__(self, "hind_trim", tuple(float(x) for x in self.hind_trim))
-        if len(self.hind_trim) != 4 or not all(np.isfinite(self.hind_trim)):
-            raise ValueError("network hind_trim must be 4 finite numbers (the hind wings' "
-                             f"amplitude, offset, attack down, attack up rad), got "
-                             f"{self.hind_trim}")
-        if any(self.hind_trim) and not any(self.dragonfly_trim):
-            raise ValueError("network hind_trim sets the hind wings apart from dragonfly_trim's "
-                             "stroke; set network.dragonfly_trim too")
-        for name, size in (("fast_trim", 6), ("fast_hind_trim", 4)):
+        for name, size, what in (
+                ("hind_trim", 4, "the hind wings' amplitude, offset, attack down, attack up rad"),
+                ("fast_trim", 6, "as dragonfly_trim"), ("fast_hind_trim", 4, "as hind_trim")):
             value = tuple(float(x) for x in getattr(self, name))
             object.__setattr__(self, name, value)
             if len(value) != size or not all(np.isfinite(value)):
-                raise ValueError(f"network {name} must be {size} finite numbers (as "
-                                 f"{'dragonfly_trim' if size == 6 else 'hind_trim'}), got "
+                raise ValueError(f"network {name} must be {size} finite numbers ({what}), got "
                                  f"{value}")
-        if any(self.fast_hind_trim) and not any(self.fast_trim):
-            raise ValueError("network fast_hind_trim sets the hind wings apart from fast_trim's "
-                             "stroke; set network.fast_trim too")
+        for hind, stroke in (("hind_trim", "dragonfly_trim"), ("fast_hind_trim", "fast_trim")):
+            if any(getattr(self, hind)) and not any(getattr(self, stroke)):
+                raise ValueError(f"network {hind} sets the hind wings apart from {stroke}'s "
+                                 f"stroke; set network.{stroke} too")
         if not (np.isfinite(self.fast_speed) and self.fast_speed > 0.0):
             raise ValueError(f"network fast_speed must be > 0 m/s, got {self.fast_speed}")
         if any(self.fast_trim):
@@ -366,7 +360,7 @@ class MLP:
         if not any(self.spec.trim):
             return np.zeros(self.spec.outputs)
         lo, hi = self.ranges[..., 0], self.ranges[..., 1]  # (4, 3)
-        frac = np.clip((np.array(self.spec.trim) - lo) / (hi - lo), 0.01, 0.99)
+        frac = places(self.spec.trim, lo, hi)
         if self.spec.outputs == 6:
             frac = frac[[0, 2]]
         return self.inverse(frac).ravel()
@@ -388,10 +382,8 @@ class MLP:
         """(18,) a dragonfly trim stroke's place in each output's range (``hind``: its hind
         wings' four, all 0 for ``trim``'s), each within 1 % and 99 %."""
         lo, hi = self.ranges[0, :, 0], self.ranges[0, :, 1]  # (6,): every wing's are the same
-        frac = np.clip((np.array(trim) - lo) / (hi - lo), 0.01, 0.99)
-        back = frac[1:5]
-        if any(hind):
-            back = np.clip((np.array(hind) - lo[1:5]) / (hi[1:5] - lo[1:5]), 0.01, 0.99)
+        frac = places(trim, lo, hi)
+        back = places(hind, lo[1:5], hi[1:5]) if any(hind) else frac[1:5]
         return np.concatenate([frac[:1], frac[1:5], frac[1:5], back, back, frac[5:]])
 
     def scheduled_trim_offset(self, forward: np.ndarray) -> np.ndarray:
@@ -446,6 +438,12 @@ class MLP:
     def dragonfly(self, y: np.ndarray) -> np.ndarray:
         """Outputs in (0, 1) (P, 18) -> dragonfly commands (P, 4, 6) (class docstring)."""
         return dragonfly_commands(y, self.ranges)
+
+
+def places(values, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Each of ``values``' place in its range [lo, hi], within 1 % and 99 % (a trim at or
+    beyond a range's end is taken 1 % inside it)."""
+    return np.clip((np.array(values) - lo) / (hi - lo), 0.01, 0.99)
 
 
 def dragonfly_commands(y: np.ndarray, ranges: np.ndarray) -> np.ndarray:
