@@ -182,7 +182,7 @@ def test_turbulence_scale_is_a_key_of_its_own():
     ({"wind.random_speed": [0, 1, 2]}, "'wind.random_speed' must be a list of 2 numbers"),
     ({"wind.turbulence_scale": 0.5, "task.nme": 1},
      "unknown config key 'task.nme'; allowed here: forward_climb, forward_heading, "
-     "forward_speed, name"),
+     "forward_speed, hold_velocity_scale, name"),
 ])
 def test_a_bad_key_or_value_names_the_key_and_what_is_allowed(overrides, message):
     with pytest.raises(cfg.ConfigError) as e:

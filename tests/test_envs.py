@@ -199,7 +199,8 @@ def test_path_env_flies_what_the_evaluator_flies_along_the_path(given, tmp_path)
                  "task.w_velocity": 50.0, "task.velocity_window": 0.1,
                  "task.w_spin": 30.0, "task.spin_window": 0.05, "task.spin_scale": 0.5,
                  "task.w_command_rate": 20.0, "task.path_legs": [0.2, 0.4],
-                 "task.path_speed": [0.5, 1.0], "task.path_hover": 0.3}
+                 "task.path_speed": [0.5, 1.0], "task.path_hover": 0.3,
+                 "task.path_stops": True, "task.hold_velocity_scale": 0.2}
     seconds = 0.6 if given else 1.6  # (a random path holds its start for its first second)
     if given:  # and the filtered offsets beside the path's inputs
         overrides["network.offset_filter"] = 0.1

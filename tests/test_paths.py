@@ -296,6 +296,32 @@ def test_the_velocity_term_pays_for_the_paths_velocity_while_airborne():
             make("path", **bad)
 
 
+def test_the_velocity_term_where_the_point_holds_still_takes_its_own_scale():
+    # the point holds (a hover leg) for the first half second, then moves at 1 m/s along x;
+    # the flights drift at 0.1 m/s along x from a point that holds, then keep pace with it
+    class Held(_Moving):
+        def __init__(self):
+            super().__init__()
+            self.target[..., 0] = np.maximum(self.time - 0.5, 0.0)
+            self.horizontal = self.target[..., :2].copy()
+            self.horizontal[..., 0] += 0.1 * self.time
+            self.airtime = np.ones(3)
+
+    held = Held()
+    w = 10  # the window's steps: 0.25 s of 25 ms; step i's window holds while time[i] <= 0.5
+    holds = np.sum(held.time[w:] <= 0.5 + 1e-9)
+    assert holds == 10
+    for hold, scale in ((0.0, 0.5), (0.1, 0.1), (0.05, 0.05)):
+        task = make("path", w_velocity=1.0, velocity_scale=0.5, velocity_window=0.25,
+                    hold_velocity_scale=hold)
+        # 0.1 m/s off everywhere: 1 / ((0.1 / s)^2 + 1) a step, s the scale of its window
+        # (the point moving over the last window: velocity_scale, whatever hold is)
+        expect = holds / ((0.1 / scale) ** 2 + 1) + (30 - holds) / ((0.1 / 0.5) ** 2 + 1)
+        np.testing.assert_allclose(task.terms(held)["velocity"], expect, rtol=1e-12)
+    with pytest.raises(ValueError, match="hold_velocity_scale"):
+        make("path", hold_velocity_scale=-0.1)
+
+
 def test_random_paths_start_at_rest_and_keep_their_speeds():
     rng = np.random.default_rng(3)
     start = (1.0, -2.0, 10.0)
@@ -347,6 +373,93 @@ def test_arc_paths_turn_steadily_and_hover_legs_hold_their_point():
     assert np.all(legs[legs > 0] >= 0.5 - 1e-9)
     with pytest.raises(ValueError, match="path_hover"):
         make("path", path_hover=1.5)
+
+
+def test_a_path_that_stops_holds_its_repeated_points_still():
+    # 1 m/s along x for 2 s, a hold of 2 s at (2, 0, 10), then 1 m/s along y for 2 s
+    t = np.array([0.0, 2.0, 4.0, 6.0])
+    p = np.array([[0.0, 0.0, 10.0], [2.0, 0.0, 10.0], [2.0, 0.0, 10.0], [2.0, 2.0, 10.0]])
+    s = np.linspace(0.0, 6.0, 601)
+    swings, _ = paths.FlightPath(t, p).at(s)
+    stops = paths.FlightPath(t, p, stops=True)
+    pos, vel = stops.at(s)
+    hold = (s >= 2.0) & (s <= 4.0)
+    # Catmull-Rom: the hold's ends take the tangents (p[2] - p[0]) / 4 = (0.5, 0, 0) and
+    # (p[3] - p[1]) / 4 = (0, 0.5, 0): the held point swings out and back, by
+    # max |u^3 - 2u^2 + u| h |m| = 4/27 * 2 * 0.5 = 0.148 m along x (and y)
+    np.testing.assert_allclose(np.abs(swings[hold] - p[1]).max(), 4 / 27, rtol=1e-3)
+    np.testing.assert_allclose(pos[hold], np.broadcast_to(p[1], pos[hold].shape), atol=1e-12)
+    assert not vel[hold].any()
+    # the moving legs: Hermite segments from their far tangent to rest at the hold, so each
+    # keeps its chord (2 m in 2 s) and meets the hold at rest: the velocity is continuous
+    u = s[s <= 2.0] / 2.0  # the first leg: from m0 = (1, 0, 0) (its end segment's) to 0
+    x = (-2 * u**3 + 3 * u**2) * 2.0 + (u**3 - 2 * u**2 + u) * 2.0 * 1.0
+    np.testing.assert_allclose(pos[s <= 2.0, 0], x, atol=1e-12)
+    np.testing.assert_allclose(vel[np.searchsorted(s, 2.0)], 0.0, atol=1e-12)
+    # points that repeat no neighbour keep their Catmull-Rom tangents
+    np.testing.assert_array_equal(stops._tangents[[0, 3]],
+                                  paths.FlightPath(t, p)._tangents[[0, 3]])
+    # random paths with stops: the same draws, their settle and hover legs still
+    kw = dict(speed=(0.5, 1.5), hover=0.5)
+    plain = paths.random_paths(np.random.default_rng(8), 10, 30.0, (0.0, 0.0, 10.0), **kw)
+    still = paths.random_paths(np.random.default_rng(8), 10, 30.0, (0.0, 0.0, 10.0),
+                               stops=True, **kw)
+    swung = 0.0
+    for a, b in zip(plain, still, strict=True):
+        np.testing.assert_array_equal(a.t, b.t)
+        np.testing.assert_array_equal(a.points, b.points)
+        assert b.stops and not a.stops
+        for k in np.flatnonzero(np.all(np.diff(b.points, axis=0) == 0, axis=1)):
+            inside = np.linspace(b.t[k], b.t[k + 1], 50) - b.t[0]
+            np.testing.assert_allclose(b.at(inside)[0], np.broadcast_to(b.points[k], (50, 3)),
+                                       atol=1e-12)
+            swung = max(swung, np.abs(a.at(inside)[0] - a.points[k]).max())
+    assert swung > 0.1  # without stops they swing
+    task = make("path", path_hover=0.5, path_stops=True)
+    assert all(q.stops for q in task.paths(np.random.default_rng(0), np.zeros((3, 3)), 10.0))
+    assert not any(q.stops for q in make("path", path_hover=0.5).paths(
+        np.random.default_rng(0), np.zeros((3, 3)), 10.0))
+
+
+def test_a_path_file_stops_at_a_repeated_point(tmp_path):
+    f = tmp_path / "hold.csv"
+    f.write_text("t,x,y,z\n0,0,0,10\n2,2,0,10\n5,2,0,10\n7,2,2,10\n")
+    path = paths.load(f)
+    assert path.stops
+    pos, vel = path.at(np.linspace(2.0, 5.0, 31))
+    np.testing.assert_allclose(pos, np.broadcast_to([2.0, 0.0, 10.0], pos.shape), atol=1e-12)
+    assert not vel.any()
+
+
+def test_bench_hover_legs_measures_the_swing_of_a_hold(tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "hover_legs", Path(__file__).parent.parent / "bench" / "hover_legs.py")
+    hl = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(hl)
+    # a hold of 2 s between two 1 m/s legs at right angles (the closed form of
+    # test_a_path_that_stops_holds_its_repeated_points_still): it swings by 4/27 m along x
+    # and along y, not at once; with stops it stands still
+    t = np.array([0.0, 2.0, 4.0, 6.0])
+    p = np.array([[0.0, 0.0, 10.0], [2.0, 0.0, 10.0], [2.0, 0.0, 10.0], [2.0, 2.0, 10.0]])
+    [(settle, offset, speed)] = hl.swings(paths.FlightPath(t, p))
+    u = np.linspace(0.0, 1.0, 20001)
+    x, y = (u**3 - 2 * u**2 + u) * 1.0, (u**3 - u**2) * 1.0  # h m = 2 s * 0.5 m/s
+    assert not settle and offset == pytest.approx(np.hypot(x, y).max(), rel=1e-4)
+    [(_, still, still_speed)] = hl.swings(paths.FlightPath(t, p, stops=True))
+    assert speed > 0.4 and still < 1e-12 and still_speed == 0.0
+    out = tmp_path / "legs.json"
+    assert hl.main(["--paths", "20", "--out", str(out)]) == 0
+    got = json.loads(out.read_text())
+    assert got["stops"]["hover_legs"]["offset_m"]["max"] == 0.0
+    assert got["swings"]["hover_legs"]["offset_m"]["median"] > 0.05
+    assert got["swings"]["settle"]["count"] == 20
+    assert hl.main(["--paths", "0"]) == 2
+    assert hl.main(["--config", str(tmp_path / "gone.toml")]) == 2
+    assert hl.main(["--out", str(tmp_path)]) == 2  # a folder
+    assert "is a folder" in capsys.readouterr().err
 
 
 def test_the_pilot_preset_draws_a_path_from_each_flight_start():

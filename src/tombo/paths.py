@@ -12,6 +12,8 @@ point at the first time. Between the points the path is a cubic Hermite curve th
 the Catmull-Rom tangents of the time parametrisation (at point i the velocity is
 (p[i+1] - p[i-1]) / (t[i+1] - t[i-1]); at the ends, that of the end segment): a path with a
 continuous velocity, which a flyer can follow and whose tangent the ``path`` observations show.
+A point that repeats its neighbour (the same x, y, z at two times) is a hold in a path file: the
+path stops there, its velocity 0 at both ends of the held segment (``FlightPath.stops``).
 Before the first time the path is its first point, after the last time its last point, at rest.
 
 A path is checked whole before any work: fewer than ``MIN_POINTS`` points, a line that is not
@@ -51,6 +53,11 @@ class FlightPath:
     t: np.ndarray
     points: np.ndarray
     name: str = "path"
+    stops: bool = False
+    """True: the path stops at each point that repeats its neighbour (a hold: a hover leg, a
+    start held), its velocity 0 at both ends of the held segment, so that the point stands
+    still throughout the hold; False: the Catmull-Rom tangents there too, with which a held
+    segment between moving ones swings out and back (module docstring)."""
 
     def __post_init__(self):
         t = np.asarray(self.t, dtype=np.float64)
@@ -60,7 +67,7 @@ class FlightPath:
                             f"{t.shape} and {p.shape}")
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "points", p)
-        object.__setattr__(self, "_tangents", _tangents(t, p))
+        object.__setattr__(self, "_tangents", _tangents(t, p, self.stops))
 
     @property
     def duration(self) -> float:
@@ -103,14 +110,18 @@ class FlightPath:
         return pos, vel
 
 
-def _tangents(t: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Catmull-Rom velocities of the time parametrisation (module docstring), (N, 3)."""
+def _tangents(t: np.ndarray, p: np.ndarray, stops: bool = False) -> np.ndarray:
+    """Catmull-Rom velocities of the time parametrisation (module docstring), (N, 3); with
+    ``stops``, 0 at each point equal to a neighbour (``FlightPath.stops``)."""
     m = np.empty_like(p)
     if len(t) < 2:
         return np.zeros_like(p)
     m[0] = (p[1] - p[0]) / (t[1] - t[0])
     m[-1] = (p[-1] - p[-2]) / (t[-1] - t[-2])
     m[1:-1] = (p[2:] - p[:-2]) / (t[2:] - t[:-2])[:, None]
+    if stops:
+        held = np.all(p[1:] == p[:-1], axis=1)  # segment i holds: p[i] == p[i + 1]
+        m[np.r_[held, False] | np.r_[False, held]] = 0.0
     return m
 
 
@@ -127,7 +138,7 @@ def check(t: np.ndarray, points: np.ndarray, where: list[str], name: str,
         i = int(bad[0]) + 1
         raise PathError(f"{name}, {where[i]}: time {t[i]:g} s does not increase (after "
                         f"{t[i - 1]:g} s at {where[i - 1]})\nthe times must increase strictly")
-    path = FlightPath(t, points, name)
+    path = FlightPath(t, points, name, stops=True)
     if max_speed is not None:
         speeds = path.speeds()
         fast = np.flatnonzero(speeds > max_speed * (1.0 + SPEED_SLACK))
@@ -255,7 +266,7 @@ def random_paths(rng: np.random.Generator, n: int, seconds: float, start, *,
                  speed: tuple[float, float] = (0.0, 1.0), climb: float = 0.3,
                  leg_seconds: tuple[float, float] = (2.0, 5.0),
                  turn: float = np.pi, settle: float = 1.0, hover: float = 0.0,
-                 arcs: bool = False) -> list[FlightPath]:
+                 arcs: bool = False, stops: bool = False) -> list[FlightPath]:
     """``n`` random waypoint sequences from ``start`` (x, y, z) [m], each ``seconds`` long
     (training under variation, the ``pilot`` preset): legs of uniform random length in
     ``leg_seconds``, each at a speed uniform in ``speed`` [m/s] along a heading that turns by
@@ -268,7 +279,10 @@ def random_paths(rng: np.random.Generator, n: int, seconds: float, start, *,
     heading kept for the next leg). ``arcs``: each leg's heading turns at a steady rate from
     the last leg's to its own (a circular arc, sampled every ``ARC_DT`` s or finer) instead of
     a straight chord with a corner at each end: the paths then hold turns as a helix does.
-    With both off the draws are those of the corners alone (the same paths)."""
+    With both off the draws are those of the corners alone (the same paths). ``stops``: the
+    settle and the hover legs hold their point still (``FlightPath.stops``; the same draws);
+    without it, a hover leg between moving legs swings its point out and back, and so does the
+    settle before the first leg (``bench/hover_legs.py`` measures by how much)."""
     lo, hi = leg_seconds
     out = []
     for _ in range(n):
@@ -293,7 +307,7 @@ def random_paths(rng: np.random.Generator, n: int, seconds: float, start, *,
             step = np.array([v * np.cos(yaw), v * np.sin(yaw), rate]) * leg
             t.append(t[-1] + leg)
             p.append(p[-1] + step)
-        out.append(FlightPath(np.array(t), np.array(p), "random path"))
+        out.append(FlightPath(np.array(t), np.array(p), "random path", stops=stops))
     return out
 
 

@@ -253,7 +253,7 @@ class PathVelocity:
     flight (tested)."""
 
     def __init__(self, task, num: int, control_dt: float, steps: int):
-        self.weight, self.scale = float(task.w_velocity), float(task.velocity_scale)
+        self.weight, self.scales2 = float(task.w_velocity), task.scales2
         self.dt = float(control_dt)
         # the window as the task counts it from the record's step times
         self.window = task.velocity_steps(np.arange(1, steps + 1) * self.dt)
@@ -272,9 +272,9 @@ class PathVelocity:
             keep[ids] = np.concatenate([keep[ids, 1:], new[ids, None]], axis=1)
         w = self.window
         span = k * self.dt - (k - w) * self.dt
-        moved = (self.position[:, -1] - self.position[:, 0]) - (self.point[:, -1] -
-                                                                 self.point[:, 0])
-        e2 = ((moved / span[:, None]) ** 2).sum(axis=1) / self.scale**2
+        way = self.point[:, -1] - self.point[:, 0]
+        moved = (self.position[:, -1] - self.position[:, 0]) - way
+        e2 = ((moved / span[:, None]) ** 2).sum(axis=1) / self.scales2(way, span)
         return np.where(k > w, self.weight * g / (e2 + 1.0), 0.0)
 
 

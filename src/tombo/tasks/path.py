@@ -23,7 +23,8 @@ velocity    g_i / ((|v_i - u_i| / v_scale)^2 + 1), airborne steps    w_velocity 
 The velocity term (beyond the seed; off at weight 0) pays for moving as the path moves: v_i is
 the flyer's mean velocity and u_i the path point's over the last ``velocity_window`` seconds
 before step i's end (position differences, 3D, so the wing beat's wobble averages out), counted
-from the first step a whole window after the start; it halves ``velocity_scale`` m/s off. The
+from the first step a whole window after the start; it halves ``velocity_scale`` m/s off
+(``hold_velocity_scale`` m/s where the point holds still, if set: a hover leg). The
 point's term alone pays nothing to a flyer that has fallen a few tolerances behind a moving
 point, whatever it does; this term pays it for flying the path's velocity from anywhere, so a
 search that starts from a hover has a slope towards moving at all.
@@ -80,12 +81,20 @@ class PathTask(AltitudeTask):
     path_arcs: bool = False
     """path: each leg turns steadily from the last leg's heading to its own (an arc); false:
     straight legs with a corner between."""
+    path_stops: bool = False
+    """path: the random paths' settle and hover legs hold their point still, the path
+    stopping at each (``tombo.paths.FlightPath.stops``); false: the point swings out and back
+    through them."""
     w_velocity: float = 0.0
     """path: the weight of the velocity term (the path's velocity matched; 0: off)."""
     velocity_scale: float = 0.5
     """path: the velocity term halves this far from the path's velocity [m/s]."""
     velocity_window: float = 0.25
     """path: the velocity term's velocities are means over this long [s] (several beats)."""
+    hold_velocity_scale: float = 0.0
+    """path: the velocity term's scale [m/s] where the path's point holds still (with
+    path_stops: the hover legs, the settle), so that a hover nearer rest pays more; 0:
+    velocity_scale there too."""
 
     def __post_init__(self):
         super().__post_init__()  # (every field finite)
@@ -98,7 +107,7 @@ class PathTask(AltitudeTask):
             object.__setattr__(self, name, (float(value[0]), float(value[1])))
         if not 0.0 <= self.path_hover <= 1.0:
             raise ValueError(f"task path_hover must be in [0, 1], got {self.path_hover}")
-        for name in ("path_climb", "path_turn", "w_velocity"):
+        for name in ("path_climb", "path_turn", "w_velocity", "hold_velocity_scale"):
             if getattr(self, name) < 0:
                 raise ValueError(f"task {name} must be >= 0, got {getattr(self, name)}")
         for name in ("velocity_scale", "velocity_window"):
@@ -121,7 +130,8 @@ class PathTask(AltitudeTask):
         return [paths.random_paths(rng, 1, seconds, s, speed=self.path_speed,
                                    climb=self.path_climb, leg_seconds=self.path_legs,
                                    turn=np.radians(self.path_turn), hover=self.path_hover,
-                                   arcs=bool(self.path_arcs))[0] for s in starts]
+                                   arcs=bool(self.path_arcs),
+                                   stops=bool(self.path_stops))[0] for s in starts]
 
     def points(self, result) -> np.ndarray:
         """The point at each step's end (P, T, 3): the path's (``sim.Result.target``); for a
@@ -155,11 +165,22 @@ class PathTask(AltitudeTask):
             return np.zeros(len(result.altitude))
         pos = np.concatenate([result.horizontal, result.altitude[..., None]], axis=2)
         span = (t[w:] - t[:-w])[None, :, None]
-        e2 = ((((pos[:, w:] - pos[:, :-w]) - (target[:, w:] - target[:, :-w])) / span) ** 2
-              ).sum(axis=2) / self.velocity_scale**2
+        way = target[:, w:] - target[:, :-w]
+        e2 = ((((pos[:, w:] - pos[:, :-w]) - way) / span) ** 2).sum(axis=2)
+        e2 = e2 / self.scales2(way, span[..., 0])
         airborne = t[None, w:] <= result.airtime[:, None] + 1e-9
         gw = np.broadcast_to(g, result.altitude.shape)[:, w:]
         return np.sum(np.where(airborne, gw / (e2 + 1.0), 0.0), axis=1)
+
+    def scales2(self, way: np.ndarray, span: np.ndarray):
+        """The velocity term's squared scale for the point's moves ``way`` (..., 3) over
+        windows of ``span`` s (...): ``hold_velocity_scale`` where the point moved under
+        1 mm/s (it holds still, as ``asked_rate`` reads a hover leg), ``velocity_scale``
+        elsewhere (a float when hold_velocity_scale is off)."""
+        if not self.hold_velocity_scale > 0.0:
+            return self.velocity_scale**2
+        holds = np.sqrt((way**2).sum(axis=-1)) <= 1e-3 * span
+        return np.where(holds, self.hold_velocity_scale**2, self.velocity_scale**2)
 
     def terms(self, result) -> dict[str, np.ndarray]:
         """Altitude (from the path's altitude), position and upright, (P,) each."""
