@@ -287,6 +287,24 @@ def test_the_refine_pilot_config_is_the_blind_one_with_hover_legs_and_the_spin_c
     assert np.array_equal(genome, source["genome"])
 
 
+def test_the_hold_pilot_config_is_the_refine_one_with_hover_legs_that_hold():
+    # examples/pilot_hold.toml (docs/flight-paths.md): pilot_refine.toml with the random paths
+    # stopping at their hover legs and start, nothing else changed
+    hold = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_hold.toml")
+    refine = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_refine.toml")
+    a, b = _flat(hold), _flat(refine)
+    assert {k: a.get(k) for k in a.keys() | b.keys() if a.get(k) != b.get(k)} == {
+        "task.path_stops": True}
+    # and it starts from pilot_refine.npz (that config's seed 0) as that pilot itself
+    import numpy as np
+
+    from tombo.train import initial_genome
+
+    shipped = ROOT / "src" / "tombo" / "shipped" / "pilot_refine.npz"
+    genome, source = initial_genome({**hold, "init": str(shipped)}, cfg.network_spec(hold))
+    assert np.array_equal(genome, source["genome"])
+
+
 def test_the_fast_pilot_config_is_the_refine_one_with_fast_paths_and_the_fast_trim():
     # examples/pilot_fast.toml (docs/flight-paths.md): pilot_refine.toml with legs up to 3 m/s
     # and bench/forward_trim.py's level 3 m/s trim scheduled by the forward airspeed, nothing
@@ -304,6 +322,6 @@ def test_the_fast_pilot_config_is_the_refine_one_with_fast_paths_and_the_fast_tr
     assert tuple(fast["task"]["path_speed"]) == (0.5, 3.0)
     spec = cfg.network_spec(fast)
     assert spec.fast_speed == 3.0 and spec.fast_trim[0] == pytest.approx(27.0756)
-    shipped = ROOT / "src" / "tombo" / "shipped" / "pilot.npz"
+    shipped = ROOT / "src" / "tombo" / "shipped" / "pilot_refine.npz"
     genome, source = initial_genome({**fast, "init": str(shipped)}, spec)
     assert np.array_equal(genome, source["genome"])
