@@ -174,7 +174,7 @@ def test_train_preset_pilot_gives_a_pilot_that_tombo_fly_flies(inputs, capsys, t
 
 def test_the_shipped_pilot_flies_the_example_paths(capsys, tmp_path):
     """src/tombo/shipped/pilot.npz (trained by tombo train --preset pilot from
-    shipped/pilot_blind.npz, the commands in shipped/README.md) flies examples/eight.csv and
+    shipped/pilot_refine.npz, the commands in shipped/README.md) flies examples/eight.csv and
     helix.csv as a path pilot: the files load (checksum, config), the paths are the closed
     forms they claim, and the pilot stays up (the first pilot shipped fell from the eight at
     this drag seed)."""
@@ -183,12 +183,14 @@ def test_the_shipped_pilot_flies_the_example_paths(capsys, tmp_path):
 
     pilot = resources.files("tombo") / "shipped" / "pilot.npz"
     examples = Path(__file__).resolve().parents[1] / "examples"
-    # trained with examples/pilot_refine.toml (shipped/README.md)
+    # trained with examples/pilot_hold.toml (shipped/README.md)
     trained = cfg.loads(runs.load_controller(pilot)["config_toml"])
-    refine = cfg.load(preset="pilot", path=examples / "pilot_refine.toml")
-    for section, key in (("task", "path_hover"), ("task", "w_spin"), ("network", "observations"),
-                         ("network", "altitude_scale"), ("task", "path_speed")):
-        assert trained[section][key] == refine[section][key]
+    hold = cfg.load(preset="pilot", path=examples / "pilot_hold.toml")
+    for section, key in (("task", "path_hover"), ("task", "path_stops"), ("task", "w_spin"),
+                         ("network", "observations"), ("network", "altitude_scale"),
+                         ("task", "path_speed")):
+        assert trained[section][key] == hold[section][key]
+    assert trained["task"]["path_stops"] is True
     for name, made in (("eight.csv", paths.figure_eight()), ("helix.csv", paths.helix())):
         shipped = paths.load(examples / name)
         np.testing.assert_allclose(shipped.points, made.points, atol=1e-6)  # 6 decimals
