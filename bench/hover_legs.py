@@ -24,6 +24,7 @@ import sys
 import numpy as np
 
 from tombo import config as cfg
+from tombo import paths
 from tombo.io import OutputError, check_writable, write_text
 from tombo.tasks import from_section
 
@@ -33,7 +34,7 @@ DT = 0.01  # [s] the held segment's samples
 def swings(path) -> list[tuple[bool, float, float]]:
     """(the settle?, largest offset [m], largest speed [m/s]) of each held segment of ``path``."""
     out = []
-    for k in np.flatnonzero(np.all(np.diff(path.points, axis=0) == 0.0, axis=1)):
+    for k in np.flatnonzero(paths.held(path.points)):
         n = int(round((path.t[k + 1] - path.t[k]) / DT)) + 1
         s = np.linspace(path.t[k], path.t[k + 1], n) - path.t[0]
         pos, vel = path.at(s)

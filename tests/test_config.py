@@ -268,41 +268,46 @@ def test_the_no_altitude_pilot_config_is_the_still_air_one_blind_to_its_altitude
     assert cfg.network_spec(blind).altitude_scale == 0.0
 
 
-def test_the_refine_pilot_config_is_the_blind_one_with_hover_legs_and_the_spin_cost():
-    # examples/pilot_refine.toml (docs/flight-paths.md): pilot_no_altitude.toml with the path
-    # ahead, a quarter of the legs hovering and the spin cost, nothing else changed; it starts
-    # from the shipped blind pilot as that pilot itself (the same inputs, both blind)
+def _example_against(name: str, base: str) -> tuple[dict, dict]:
+    """examples/``name``.toml loaded on the pilot preset, and its keys that differ from
+    examples/``base``.toml's (dotted: the value in ``name``)."""
+    config = cfg.load(preset="pilot", path=ROOT / "examples" / f"{name}.toml")
+    other = cfg.load(preset="pilot", path=ROOT / "examples" / f"{base}.toml")
+    a, b = _flat(config), _flat(other)
+    return config, {k: a.get(k) for k in a.keys() | b.keys() if a.get(k) != b.get(k)}
+
+
+def _starts_as(config: dict, shipped: str, spec=None) -> bool:
+    """Whether ``config`` started from src/tombo/shipped/``shipped`` (``--init``) starts as
+    that controller: the same genome."""
     import numpy as np
 
     from tombo.train import initial_genome
 
-    refine = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_refine.toml")
-    blind = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_no_altitude.toml")
-    a, b = _flat(refine), _flat(blind)
-    assert {k: a.get(k) for k in a.keys() | b.keys() if a.get(k) != b.get(k)} == {
+    init = ROOT / "src" / "tombo" / "shipped" / shipped
+    genome, source = initial_genome({**config, "init": str(init)},
+                                    cfg.network_spec(config) if spec is None else spec)
+    return np.array_equal(genome, source["genome"])
+
+
+def test_the_refine_pilot_config_is_the_blind_one_with_hover_legs_and_the_spin_cost():
+    # examples/pilot_refine.toml (docs/flight-paths.md): pilot_no_altitude.toml with the path
+    # ahead, a quarter of the legs hovering and the spin cost, nothing else changed; it starts
+    # from the shipped blind pilot as that pilot itself (the same inputs, both blind)
+    refine, differs = _example_against("pilot_refine", "pilot_no_altitude")
+    assert differs == {
         "network.observations": "airspeed_path_ahead", "task.path_hover": 0.25,
         "task.w_spin": 50.0}  # (spin_scale 1 rad/s, written there, is the default)
-    shipped = ROOT / "src" / "tombo" / "shipped" / "pilot_blind.npz"
-    genome, source = initial_genome({**refine, "init": str(shipped)}, cfg.network_spec(refine))
-    assert np.array_equal(genome, source["genome"])
+    assert _starts_as(refine, "pilot_blind.npz")
 
 
 def test_the_hold_pilot_config_is_the_refine_one_with_hover_legs_that_hold():
     # examples/pilot_hold.toml (docs/flight-paths.md): pilot_refine.toml with the random paths
     # stopping at their hover legs and start, nothing else changed
-    hold = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_hold.toml")
-    refine = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_refine.toml")
-    a, b = _flat(hold), _flat(refine)
-    assert {k: a.get(k) for k in a.keys() | b.keys() if a.get(k) != b.get(k)} == {
-        "task.path_stops": True}
+    hold, differs = _example_against("pilot_hold", "pilot_refine")
+    assert differs == {"task.path_stops": True}
     # and it starts from pilot_refine.npz (that config's seed 0) as that pilot itself
-    import numpy as np
-
-    from tombo.train import initial_genome
-
-    shipped = ROOT / "src" / "tombo" / "shipped" / "pilot_refine.npz"
-    genome, source = initial_genome({**hold, "init": str(shipped)}, cfg.network_spec(hold))
-    assert np.array_equal(genome, source["genome"])
+    assert _starts_as(hold, "pilot_refine.npz")
 
 
 def test_the_fast_pilot_config_is_the_refine_one_with_fast_paths_and_the_fast_trim():
@@ -310,18 +315,10 @@ def test_the_fast_pilot_config_is_the_refine_one_with_fast_paths_and_the_fast_tr
     # and bench/forward_trim.py's level 3 m/s trim scheduled by the forward airspeed, nothing
     # else changed; it starts from the shipped pilot (the same genome: the schedule adds no
     # weight, and at rest the two command the same)
-    import numpy as np
-
-    from tombo.train import initial_genome
-
-    fast = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_fast.toml")
-    refine = cfg.load(preset="pilot", path=ROOT / "examples" / "pilot_refine.toml")
-    a, b = _flat(fast), _flat(refine)
-    assert {k for k in a.keys() | b.keys() if a.get(k) != b.get(k)} == {
+    fast, differs = _example_against("pilot_fast", "pilot_refine")
+    assert set(differs) == {
         "task.path_speed", "network.fast_trim", "network.fast_hind_trim"}  # fast_speed: 3
     assert tuple(fast["task"]["path_speed"]) == (0.5, 3.0)
     spec = cfg.network_spec(fast)
     assert spec.fast_speed == 3.0 and spec.fast_trim[0] == pytest.approx(27.0756)
-    shipped = ROOT / "src" / "tombo" / "shipped" / "pilot_refine.npz"
-    genome, source = initial_genome({**fast, "init": str(shipped)}, spec)
-    assert np.array_equal(genome, source["genome"])
+    assert _starts_as(fast, "pilot_refine.npz", spec)

@@ -110,6 +110,12 @@ class FlightPath:
         return pos, vel
 
 
+def held(points: np.ndarray) -> np.ndarray:
+    """(N - 1,) which segments of ``points`` (N, 3) hold: point i equal to point i + 1 (a
+    hover leg, a start held; ``FlightPath.stops``)."""
+    return np.all(points[1:] == points[:-1], axis=1)
+
+
 def _tangents(t: np.ndarray, p: np.ndarray, stops: bool = False) -> np.ndarray:
     """Catmull-Rom velocities of the time parametrisation (module docstring), (N, 3); with
     ``stops``, 0 at each point equal to a neighbour (``FlightPath.stops``)."""
@@ -120,8 +126,8 @@ def _tangents(t: np.ndarray, p: np.ndarray, stops: bool = False) -> np.ndarray:
     m[-1] = (p[-1] - p[-2]) / (t[-1] - t[-2])
     m[1:-1] = (p[2:] - p[:-2]) / (t[2:] - t[:-2])[:, None]
     if stops:
-        held = np.all(p[1:] == p[:-1], axis=1)  # segment i holds: p[i] == p[i + 1]
-        m[np.r_[held, False] | np.r_[False, held]] = 0.0
+        holds = held(p)
+        m[np.r_[holds, False] | np.r_[False, holds]] = 0.0
     return m
 
 

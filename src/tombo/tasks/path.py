@@ -55,6 +55,8 @@ from tombo.tasks.base import step_length, window_rate, window_steps
 from tombo.tasks.hover import AltitudeTask, altitude_terms, gate
 from tombo.tasks.station import W3
 
+STILL = 1e-3  # [m/s] a path point slower than this over a window holds still (a hover leg)
+
 
 @dataclasses.dataclass(frozen=True)
 class PathTask(AltitudeTask):
@@ -179,7 +181,7 @@ class PathTask(AltitudeTask):
         elsewhere (a float when hold_velocity_scale is off)."""
         if not self.hold_velocity_scale > 0.0:
             return self.velocity_scale**2
-        holds = np.sqrt((way**2).sum(axis=-1)) <= 1e-3 * span
+        holds = np.sqrt((way**2).sum(axis=-1)) <= STILL * span
         return np.where(holds, self.hold_velocity_scale**2, self.velocity_scale**2)
 
     def terms(self, result) -> dict[str, np.ndarray]:
@@ -204,7 +206,7 @@ class PathTask(AltitudeTask):
         w = window_steps(self.spin_window, dt)
         way = np.zeros(target.shape[:2] + (2,))
         way[:, w:] = target[:, w:, :2] - target[:, :-w, :2]
-        moves = np.hypot(way[..., 0], way[..., 1]) > 1e-3 * w * dt
+        moves = np.hypot(way[..., 0], way[..., 1]) > STILL * w * dt
         steps = np.arange(len(t))
         last = np.maximum.accumulate(np.where(moves, steps, -1), axis=1)
         first = np.argmax(moves, axis=1)
